@@ -1,0 +1,57 @@
+# Bench configuration. Units are in the key names; every key is checked (unknown keys are errors).
+# Sources: DESIGN.md §2 (public data where stated, otherwise engineering guesses marked "guess").
+bus:
+  interface: virtual          # overridden by --bus / -i; 'hil run' without --lockstep needs remote or socketcan
+  channel: tcc-hil
+  bitrate: 500000
+  remote_url: ws://127.0.0.1:54701
+
+plant:
+  engine_inertia_kgm2: 0.2    # engine + flywheel + impeller + oil, 0.15-0.25 (guess)
+  step_s: 0.001               # 1 kHz fixed step
+  clutch:
+    friction_coefficient: 0.12   # 0.10-0.15 (guess); k_c = 27.5 N m/bar with the radii below
+    outer_radius_m: 0.125
+    inner_radius_m: 0.095
+    damping_nms_per_rad: 1.0     # 0.5-2 (guess)
+  vehicle:
+    mass_kg: 1400.0              # 1300-1450 (guess)
+    passengers_kg: 0.0
+
+plant_node:
+  period_s: 0.01
+  command_timeout_s: 0.1
+
+tcu:
+  cycle_s: 0.01
+
+controller:
+  kp_bar_per_rpm: 0.004
+  ki_bar_per_rpm_s: 0.02
+  feedforward: true
+
+# The TCU's calibration: nominal values it is built with (not the plant's truth).
+calibration:
+  engine_inertia_kgm2: 0.2
+  vehicle_inertia_by_gear_kgm2: [1.04, 3.45, 8.01, 15.74]   # (m r_w^2 + I_wheels)/(r_t r_f)^2 + I_turbine, 1400 kg
+  clutch_gain_nm_per_bar: 27.5
+  damping_nms_per_rad: 1.0
+  converter_speed_ratio: [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.81, 0.82, 0.83, 0.84, 0.85, 0.86, 0.87, 0.88, 0.89, 0.9, 0.92, 0.94]
+  converter_k_rpm_per_sqrt_nm: [186.0, 185.46, 183.82, 183.55, 186.14, 189.92, 196.55, 206.84, 220.52, 222.27, 224.85, 227.28, 230.12, 233.78, 237.29, 242.99, 248.4, 256.93, 267.48, 292.12, 330.84]
+  converter_torque_ratio: [2.232, 2.075, 1.975, 1.846, 1.72, 1.564, 1.409, 1.254, 1.096, 1.08, 1.061, 1.043, 1.028, 1.012, 1.002, 1.002, 1.001, 0.998, 0.999, 1.001, 1.002]
+  road_load_a0_n: 178.5          # m g f_r = 1400 * 9.81 * 0.013
+  road_load_a2_n_per_mps2: 0.403 # 0.5 rho C_d A = 0.5 * 1.2 * 0.32 * 2.1
+  tire_radius_m: 0.30
+  overall_ratio_by_gear: [11.487, 6.180, 4.042, 2.878]
+
+actuator_model_file: configs/actuator_model.yaml   # written by 'hil identify'
+
+# Named plant variations (scenarios list them under 'variations:'). Each holds plant overrides only.
+variations:
+  nominal: {plant: {}}
+  light: {plant: {vehicle: {mass_kg: 1300.0}}}
+  full_load: {plant: {vehicle: {passengers_kg: 400.0}}}          # 5 occupants + luggage (guess)
+  mu_low: {plant: {clutch: {friction_coefficient: 0.10}}}
+  mu_high: {plant: {clutch: {friction_coefficient: 0.15}}}
+  damping_low: {plant: {clutch: {damping_nms_per_rad: 0.5}}}
+  damping_high: {plant: {clutch: {damping_nms_per_rad: 2.0}}}

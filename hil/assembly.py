@@ -1,0 +1,68 @@
+"""Wiring: build the plant node and the TCU node from the bench config and a scenario.
+
+This is the only place that knows both sides; each node gets its bus, codec and parts.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from plant_sim.model import Plant, PlantInputs, PlantParams
+from plant_sim.node import PlantNode
+from tcu_emulator.actuator_model import IdentifiedActuator, Predictor, load_actuator_model
+from tcu_emulator.controller import SlipController
+from tcu_emulator.drivetrain_model import DrivetrainModel
+from tcu_emulator.node import TcuNode
+
+from .config import BenchConfig, ConfigError, apply_variation, build
+from .scenario import Scenario
+
+
+def scenario_plant_params(cfg: BenchConfig, scenario: Scenario) -> PlantParams:
+    """Plant parameters: config, then the scenario's named variations in order, then its overrides."""
+    params = cfg.plant
+    for name in scenario.variations:
+        if name not in cfg.variations:
+            known = ", ".join(sorted(cfg.variations)) or "none"
+            raise ConfigError(f"{scenario.source}: variations: unknown variation {name!r} (known: {known})")
+        params = apply_variation(params, cfg.variations[name], f"variation {name}")
+    if scenario.plant:
+        params = build(PlantParams, scenario.plant, scenario.source, "plant", params)
+    return params
+
+
+def build_plant_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=None) -> PlantNode:
+    params = scenario_plant_params(cfg, scenario)
+    throttle, grade = scenario.throttle(), scenario.grade()
+    gear = scenario.gear
+    inputs = PlantInputs(throttle_pct=throttle(0.0), duty_pct=0.0, grade_pct=grade(0.0), gear=gear)
+    plant = Plant(params, inputs, scenario.initial_speed_kph / 3.6, scenario.initial_slip_rpm)
+
+    def environment(t_s: float):
+        return throttle(t_s), grade(t_s), gear
+
+    return PlantNode(bus, codec, plant, environment, cfg.plant_node, frame_log=frame_log)
+
+
+def load_tcu_actuator_model(cfg: BenchConfig) -> IdentifiedActuator:
+    try:
+        return load_actuator_model(cfg.actuator_model_file)
+    except FileNotFoundError:
+        raise ConfigError(f"{cfg.actuator_model_file}: actuator model file not found "
+                          "(run 'hil identify --out DIR' and point actuator_model_file at DIR/model.yaml)") from None
+
+
+def build_tcu_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=None, duty_schedule=None,
+                   model: IdentifiedActuator | None = None, observers=(None, None)) -> TcuNode:
+    if model is None and duty_schedule is None:
+        model = load_tcu_actuator_model(cfg)
+    drivetrain = DrivetrainModel(cfg.calibration)
+    observer, luenberger = observers
+    node = TcuNode(bus, codec, cfg.tcu, drivetrain, model, SlipController(cfg.controller),
+                   Predictor(model, "hammerstein") if model is not None else None, scenario.target_slip(), observer=observer,
+                   luenberger=luenberger, duty_schedule=duty_schedule, frame_log=frame_log,
+                   initial_pressure_error_bar=scenario.tcu.initial_pressure_error_bar)
+    return node
+
+
+def with_duration(scenario: Scenario, duration_s: float | None) -> Scenario:
+    return scenario if duration_s is None else dataclasses.replace(scenario, duration_s=duration_s)

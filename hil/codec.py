@@ -1,0 +1,214 @@
+"""CAN codec: the DBC is the single truth; encode/decode through cantools, protect with AUTOSAR E2E.
+
+A frame is protected by AUTOSAR E2E profile 2 when its DBC message has the ``E2EDataIdBase`` attribute
+(our own DBC attribute; DBC has no standard place for AUTOSAR data IDs). The profile-2 layout is fixed:
+byte 0 is the CRC, the low nibble of byte 1 the alive counter (0..15). The DataIDList of 16 entries is
+``(E2EDataIdBase + counter) & 0xFF``. The CRC itself is computed by ``cantools.autosar`` (not ours).
+
+Receive-side checks here are the per-frame ones (DLC, CRC, counter repeat / jump); the E2E
+supervision state machine over many frames is a separate concern and builds on ``FrameReceiver``.
+"""
+from __future__ import annotations
+
+import os
+from collections import Counter
+from dataclasses import dataclass, field
+
+import can
+import cantools
+from cantools.autosar.end_to_end import apply_profile2_crc, check_profile2_crc
+
+DEFAULT_DBC_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "dbc",
+                                "tcc_hil.dbc")
+E2E_ATTRIBUTE = "E2EDataIdBase"
+COUNTER_MODULO = 16
+
+# Reasons a received frame can be rejected; summary.json reports counts by these names.
+REJECT_DLC = "dlc"
+REJECT_CRC = "crc"
+REJECT_COUNTER_REPEAT = "counter_repeat"
+REJECT_SEQUENCE = "sequence"
+REJECT_DECODE = "decode"
+
+
+def load_database(path: str = DEFAULT_DBC_PATH) -> cantools.database.can.Database:
+    """Load the project DBC (raises ``ValueError`` naming the file if it cannot be parsed)."""
+    try:
+        return cantools.database.load_file(path, strict=True)
+    except FileNotFoundError:
+        raise ValueError(f"{path}: DBC file not found") from None
+    except Exception as exc:  # cantools raises several parse error types
+        raise ValueError(f"{path}: cannot load DBC: {exc}") from exc
+
+
+def _e2e_data_ids(message) -> tuple[int, ...] | None:
+    attributes = message.dbc.attributes if message.dbc is not None else {}
+    if E2E_ATTRIBUTE not in attributes:
+        return None
+    base = int(attributes[E2E_ATTRIBUTE].value)
+    return tuple((base + counter) & 0xFF for counter in range(COUNTER_MODULO))
+
+
+@dataclass
+class FrameSpec:
+    """One DBC message prepared once: its cantools message, E2E data IDs and signal names."""
+
+    message: object
+    data_ids: tuple[int, ...] | None
+    crc_signal: str | None
+    counter_signal: str | None
+
+    @property
+    def name(self) -> str:
+        return self.message.name
+
+    @property
+    def frame_id(self) -> int:
+        return self.message.frame_id
+
+    @property
+    def cycle_time_ms(self) -> int | None:
+        return self.message.cycle_time
+
+
+def _prepare(message) -> FrameSpec:
+    data_ids = _e2e_data_ids(message)
+    crc_signal = counter_signal = None
+    if data_ids is not None:
+        for signal in message.signals:
+            if signal.start == 0 and signal.length == 8:
+                crc_signal = signal.name
+            elif signal.start == 8 and signal.length == 4:
+                counter_signal = signal.name
+        if crc_signal is None or counter_signal is None:
+            raise ValueError(f"DBC message {message.name}: E2E profile 2 needs a CRC signal at bits 0-7 "
+                             "and a counter at bits 8-11")
+    return FrameSpec(message, data_ids, crc_signal, counter_signal)
+
+
+class FrameSender:
+    """Builds protected ``can.Message`` objects for one DBC message; keeps its alive counter."""
+
+    def __init__(self, spec: FrameSpec):
+        self.spec = spec
+        self.counter = 0
+        self._values: dict[str, float] = {s.name: 0 for s in spec.message.signals}
+        self._encode = spec.message.encode
+        self._frame_id = spec.frame_id
+
+    def build(self, values: dict[str, float], timestamp_s: float = 0.0) -> can.Message:
+        """Encode ``values`` (physical units, DBC names) into a frame with counter and CRC."""
+        spec = self.spec
+        merged = self._values
+        merged.update(values)
+        if spec.data_ids is None:
+            payload = self._encode(merged, scaling=True, strict=False)
+        else:
+            counter = self.counter
+            merged[spec.counter_signal] = counter
+            merged[spec.crc_signal] = 0
+            raw = self._encode(merged, scaling=True, strict=False)
+            payload = apply_profile2_crc(raw, spec.data_ids[counter])
+            self.counter = (counter + 1) % COUNTER_MODULO
+        return can.Message(arbitration_id=self._frame_id, data=payload, is_extended_id=False,
+                           timestamp=timestamp_s)
+
+
+@dataclass
+class ReceiveStats:
+    """Counts of received frames: accepted, rejected by reason, lost (counter gaps), ignored IDs."""
+
+    accepted: int = 0
+    ignored: int = 0
+    lost: int = 0
+    rejected_by_reason: Counter = field(default_factory=Counter)
+
+    @property
+    def rejected(self) -> int:
+        return sum(self.rejected_by_reason.values())
+
+
+class FrameReceiver:
+    """Checks and decodes frames of the DBC messages it is asked for; everything else is ignored.
+
+    ``max_delta_counter`` is the E2E profile-2 MaxDeltaCounter: a counter step of 1..max is accepted
+    (a step > 1 counts lost frames), a step of 0 is a repeated frame, a larger step a wrong sequence.
+    """
+
+    def __init__(self, specs: list[FrameSpec], max_delta_counter: int = 2):
+        self._by_id = {spec.frame_id: spec for spec in specs}
+        self._last_counter: dict[int, int] = {}
+        self.max_delta_counter = max_delta_counter
+        self.stats = ReceiveStats()
+
+    def decode(self, msg: can.Message) -> tuple[str, dict] | None:
+        """Return ``(message_name, physical_values)`` or ``None`` if ignored or rejected."""
+        spec = self._by_id.get(msg.arbitration_id)
+        stats = self.stats
+        if spec is None or msg.is_error_frame or msg.is_remote_frame:
+            stats.ignored += 1
+            return None
+        data = msg.data
+        if len(data) != spec.message.length:
+            stats.rejected_by_reason[REJECT_DLC] += 1
+            return None
+        if spec.data_ids is not None:
+            counter = data[1] & 0x0F
+            if not check_profile2_crc(data, spec.data_ids[counter]):
+                stats.rejected_by_reason[REJECT_CRC] += 1
+                return None
+            last = self._last_counter.get(spec.frame_id)
+            if last is not None:
+                delta = (counter - last) % COUNTER_MODULO
+                if delta == 0:
+                    stats.rejected_by_reason[REJECT_COUNTER_REPEAT] += 1
+                    return None
+                if delta > self.max_delta_counter:
+                    self._last_counter[spec.frame_id] = counter
+                    stats.rejected_by_reason[REJECT_SEQUENCE] += 1
+                    return None
+                stats.lost += delta - 1
+            self._last_counter[spec.frame_id] = counter
+        try:
+            values = spec.message.decode(data, decode_choices=False, scaling=True)
+        except Exception:  # cantools raises various errors on malformed payloads
+            stats.rejected_by_reason[REJECT_DECODE] += 1
+            return None
+        stats.accepted += 1
+        return spec.name, values
+
+
+class Codec:
+    """The project's CAN matrix: look messages up once, hand out senders and receivers."""
+
+    def __init__(self, database):
+        self.database = database
+        self.specs = {m.name: _prepare(m) for m in database.messages}
+
+    @classmethod
+    def from_dbc(cls, path: str = DEFAULT_DBC_PATH) -> "Codec":
+        return cls(load_database(path))
+
+    def spec(self, name: str) -> FrameSpec:
+        try:
+            return self.specs[name]
+        except KeyError:
+            raise ValueError(f"DBC has no message named {name!r}") from None
+
+    def sender(self, name: str) -> FrameSender:
+        return FrameSender(self.spec(name))
+
+    def receiver(self, names: list[str], max_delta_counter: int = 2) -> FrameReceiver:
+        return FrameReceiver([self.spec(n) for n in names], max_delta_counter)
+
+    def bitrate(self) -> int:
+        attributes = self.database.dbc.attributes if self.database.dbc else {}
+        return int(attributes["Baudrate"].value) if "Baudrate" in attributes else 500_000
+
+
+# Message names used by the nodes (the DBC is the truth; these are just its names).
+MSG_SPEEDS = "PT_Speeds"
+MSG_ENGINE_TORQUE = "PT_EngineTorque"
+MSG_TCC_COMMAND = "TCU_TccCommand"
+MSG_OBSERVER = "TCU_Observer"
+MSG_PRESSURE_TRUE = "BENCH_PressureTrue"

@@ -1,0 +1,267 @@
+"""Running the bench: lockstep (one process, simulated clock) or real time (one node per OS process).
+
+Lockstep: plant and TCU each on their own python-can ``virtual`` Bus on one private channel; every
+10 ms the TCU runs its cycle on the plant's latest frames, then the plant applies the received duty and
+integrates the next 10 ms. Deterministic and as fast as the CPU allows.
+
+Real time: ``run_plant_realtime`` / ``run_tcu_realtime`` are the loops of ``hil plant`` / ``hil tcu``;
+``hil run`` starts them as two processes on the chosen bus and merges their results.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+
+import can
+
+from tcu_emulator.scheduler import PeriodicScheduler, RealClock, SimClock, period_statistics_us
+
+from . import recorder
+from .assembly import build_plant_node, build_tcu_node
+from .bus import open_bus
+from .codec import Codec
+from .config import BenchConfig, BusConfig
+
+TCU_RESULT_FILE = "tcu.json"
+PLANT_RESULT_FILE = "plant.json"
+
+
+def bus_label(cfg: BusConfig) -> str:
+    if cfg.interface == "remote":
+        return f"remote:{cfg.remote_url}"
+    return f"{cfg.interface}:{cfg.channel}"
+
+
+def _summary(scenario, mode: str, bus: str, duration_s: float, tcu, scheduler_stats: dict, tx: int,
+             receive_stats: list, extra: dict | None = None) -> dict:
+    errors = recorder.error_statistics(tcu.rows)
+    summary = {
+        "scenario": scenario.name,
+        "mode": mode,
+        "bus": bus,
+        "duration_s": duration_s,
+        "cycles": len(tcu.rows),
+        "pressure_error_bar": errors["pressure_error_bar"],
+        "slip_error_rpm": errors["slip_error_rpm"],
+        "timing": scheduler_stats,
+        "frames": recorder.frame_statistics(tx, receive_stats),
+    }
+    if extra:
+        summary.update(extra)
+    return summary
+
+
+class LockstepResult:
+    def __init__(self, summary: dict, tcu, plant_node):
+        self.summary = summary
+        self.tcu = tcu
+        self.plant_node = plant_node
+
+
+def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec | None = None,
+                 duty_schedule=None, model=None, observers=(None, None), plant_bench_frame: bool | None = None,
+                 write_files: bool = True) -> LockstepResult:
+    """Run ``scenario`` in lockstep; write the run directory when ``out_dir`` is given."""
+    codec = codec or Codec.from_dbc()
+    channel = f"lockstep-{uuid.uuid4().hex[:12]}"
+    bus_cfg = BusConfig(interface="virtual", channel=channel)
+    if out_dir and write_files:
+        os.makedirs(out_dir, exist_ok=True)
+    plant_bus = open_bus(bus_cfg, lockstep=True)
+    tcu_bus = open_bus(bus_cfg, lockstep=True)
+    writer = can.BLFWriter(os.path.join(out_dir, "can.blf")) if (out_dir and write_files) else None
+    try:
+        clock = SimClock(0.0)
+        plant_node = build_plant_node(cfg, scenario, plant_bus, codec)
+        if plant_bench_frame is not None:
+            plant_node.params = type(plant_node.params)(**{**plant_node.params.__dict__,
+                                                            "publish_bench_frame": plant_bench_frame})
+        tcu = build_tcu_node(cfg, scenario, tcu_bus, codec, frame_log=writer, duty_schedule=duty_schedule,
+                             model=model, observers=observers)
+        period = cfg.tcu.cycle_s
+        if abs(cfg.plant_node.period_s - period) > 1e-12:
+            raise ValueError("lockstep needs plant_node.period_s == tcu.cycle_s")
+        scheduler = PeriodicScheduler(period, clock, t0_s=0.0)
+        n_cycles = int(round(scenario.duration_s / period))
+        plant_node.publish(0.0)
+        for _ in range(n_cycles):
+            timing = scheduler.wait_next()
+            t = timing.due_s
+            tcu.cycle(t, late=timing.missed_before > 0)
+            plant_node.tick(t)
+            clock.advance(period)
+    finally:
+        if writer is not None:
+            writer.stop()
+        plant_bus.shutdown()
+        tcu_bus.shutdown()
+    timing = {"period_us": period_statistics_us(scheduler.periods_us), "deadline_misses": scheduler.deadline_misses,
+              "clock": "simulated"}
+    summary = _summary(scenario, "lockstep", f"virtual:{channel}", scenario.duration_s, tcu, timing,
+                       tcu.tx_frames + plant_node.tx_frames, [tcu.receiver.stats, plant_node.receiver.stats])
+    if out_dir and write_files:
+        recorder.write_signals_csv(os.path.join(out_dir, "signals.csv"), tcu.rows)
+        recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
+    return LockstepResult(summary, tcu, plant_node)
+
+
+# -- real time ---------------------------------------------------------------------------------------
+class _Stop(Exception):
+    pass
+
+
+def _install_stop_handlers() -> None:
+    def handler(signum, frame):
+        raise _Stop()
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
+
+
+def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
+                       wait_for_tcu: bool = True) -> dict:
+    """``hil plant``: publish every 10 ms in real time until ``duration_s`` or SIGTERM/SIGINT.
+
+    With ``wait_for_tcu`` the simulation holds its initial state (still publishing) until the first TCC
+    command arrives, so a TCU started a moment later meets the scenario's initial condition.
+    """
+    codec = Codec.from_dbc()
+    bus = open_bus(bus_cfg)
+    node = build_plant_node(cfg, scenario, bus, codec)
+    clock = RealClock()
+    node.stamp_offset_s = time.time() - clock.now()
+    period = cfg.plant_node.period_s
+    scheduler = PeriodicScheduler(period, clock)
+    t0 = clock.now()
+    started = not wait_for_tcu
+    sim_t = 0.0
+    ticks = 0
+    _install_stop_handlers()
+    try:
+        while clock.now() - t0 < duration_s:
+            timing = scheduler.wait_next()
+            if not started:
+                node._drain_bus(sim_t)
+                started = node.last_command_s > -1.0
+                node.publish(sim_t)
+                if started:
+                    node.last_command_s = sim_t
+                continue
+            for _ in range(timing.missed_before + 1):  # stay with real time after a stall
+                node.tick(sim_t)
+                sim_t += period
+                ticks += 1
+    except _Stop:
+        pass
+    finally:
+        bus.shutdown()
+    result = {"ticks": ticks, "sim_time_s": sim_t, "tx": node.tx_frames,
+              "receive": {"accepted": node.receiver.stats.accepted, "lost": node.receiver.stats.lost,
+                          "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason)},
+              "timing": {"period_us": period_statistics_us(scheduler.periods_us),
+                         "deadline_misses": scheduler.deadline_misses}}
+    if out_dir:
+        os.makedirs(out_dir, exist_ok=True)
+        recorder.write_json(os.path.join(out_dir, PLANT_RESULT_FILE), result)
+    return result
+
+
+def run_tcu_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
+                     observers=(None, None)) -> dict:
+    """``hil tcu``: the 100 Hz task in real time for ``duration_s``; writes signals.csv, can.blf, tcu.json."""
+    codec = Codec.from_dbc()
+    os.makedirs(out_dir, exist_ok=True)
+    bus = open_bus(bus_cfg)
+    writer = can.BLFWriter(os.path.join(out_dir, "can.blf"))
+    node = build_tcu_node(cfg, scenario, bus, codec, frame_log=writer, observers=observers)
+    clock = RealClock()
+    node.stamp_offset_s = time.time() - clock.now()
+    period = cfg.tcu.cycle_s
+    scheduler = PeriodicScheduler(period, clock)
+    n_cycles = int(round(duration_s / period))
+    t0 = None
+    _install_stop_handlers()
+    try:
+        while scheduler.index < n_cycles:
+            timing = scheduler.wait_next()
+            t0 = timing.due_s if t0 is None else t0
+            node.cycle(timing.due_s - t0, late=timing.missed_before > 0)
+    except _Stop:
+        pass
+    finally:
+        writer.stop()
+        bus.shutdown()
+    recorder.write_signals_csv(os.path.join(out_dir, "signals.csv"), node.rows)
+    stats = node.receiver.stats
+    result = {"cycles": len(node.rows), "tx": node.tx_frames,
+              "receive": {"accepted": stats.accepted, "lost": stats.lost,
+                          "rejected_by_reason": dict(stats.rejected_by_reason)},
+              "timing": {"period_us": period_statistics_us(scheduler.periods_us),
+                         "deadline_misses": scheduler.deadline_misses, "clock": "monotonic"},
+              "errors": recorder.error_statistics(node.rows)}
+    recorder.write_json(os.path.join(out_dir, TCU_RESULT_FILE), result)
+    return result
+
+
+def node_command(role: str, bus_args: list[str], config_path: str | None, scenario_arg: str, duration_s: float,
+                 out_dir: str) -> list[str]:
+    cmd = [sys.executable, "-m", "hil.cli", role, *bus_args, "--scenario", scenario_arg,
+           "--duration", f"{duration_s}", "--out", out_dir]
+    if config_path:
+        cmd += ["--config", config_path]
+    return cmd
+
+
+def run_two_processes(scenario, bus_cfg: BusConfig, bus_args: list[str], config_path: str | None,
+                      scenario_arg: str, duration_s: float, out_dir: str, mode_note: str = "") -> dict:
+    """``hil run`` in real time: plant and TCU as two OS processes; merge their results into summary.json."""
+    os.makedirs(out_dir, exist_ok=True)
+    plant_log = open(os.path.join(out_dir, "plant.log"), "wb")
+    tcu_log = open(os.path.join(out_dir, "tcu.log"), "wb")
+    plant = subprocess.Popen(node_command("plant", bus_args, config_path, scenario_arg, duration_s + 30.0,
+                                          out_dir), stdout=plant_log, stderr=subprocess.STDOUT)
+    try:
+        tcu = subprocess.run(node_command("tcu", bus_args, config_path, scenario_arg, duration_s, out_dir),
+                             stdout=tcu_log, stderr=subprocess.STDOUT, timeout=duration_s + 120.0)
+    finally:
+        if plant.poll() is None:
+            plant.send_signal(signal.SIGTERM)
+        try:
+            plant.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            plant.kill()
+        plant_log.close()
+        tcu_log.close()
+    if tcu.returncode != 0:
+        raise RuntimeError(f"TCU process exited with {tcu.returncode}; see {out_dir}/tcu.log")
+    with open(os.path.join(out_dir, TCU_RESULT_FILE)) as fh:
+        tcu_result = json.load(fh)
+    plant_path = os.path.join(out_dir, PLANT_RESULT_FILE)
+    plant_result = json.load(open(plant_path)) if os.path.exists(plant_path) else {}
+    rows = recorder.read_signals_csv(os.path.join(out_dir, "signals.csv"))
+    by_reason: dict[str, int] = {}
+    for part in (tcu_result["receive"], plant_result.get("receive", {})):
+        for reason, n in part.get("rejected_by_reason", {}).items():
+            by_reason[reason] = by_reason.get(reason, 0) + n
+    rx = tcu_result["receive"]["accepted"] + plant_result.get("receive", {}).get("accepted", 0) + sum(
+        by_reason.values())
+    summary = {
+        "scenario": scenario.name,
+        "mode": "realtime",
+        "bus": bus_label(bus_cfg) + mode_note,
+        "duration_s": duration_s,
+        "cycles": int(rows["t_s"].size),
+        "pressure_error_bar": tcu_result["errors"]["pressure_error_bar"],
+        "slip_error_rpm": tcu_result["errors"]["slip_error_rpm"],
+        "timing": tcu_result["timing"],
+        "frames": {"tx": tcu_result["tx"] + plant_result.get("tx", 0), "rx": rx,
+                   "rejected": sum(by_reason.values()), "rejected_by_reason": by_reason,
+                   "lost": tcu_result["receive"]["lost"] + plant_result.get("receive", {}).get("lost", 0)},
+        "plant": {"ticks": plant_result.get("ticks"), "timing": plant_result.get("timing")},
+    }
+    recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
+    return summary

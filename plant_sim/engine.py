@@ -1,0 +1,76 @@
+"""Engine: torque map T_e(throttle, speed), first-order torque lag, idle governor, ECU torque estimate.
+
+Torques in N m (positive drives), speeds in rad/s, throttle in % (0..100).
+"""
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, field
+
+from .torque_converter import RADPS_TO_RPM
+
+# Full-load curve of a 2.0 L naturally aspirated engine (guess, typical of 2000-era 4-cylinders).
+WOT_SPEED_RPM = (0.0, 600.0, 1000.0, 1500.0, 2000.0, 2500.0, 3000.0, 3500.0, 4000.0, 4500.0, 5000.0, 5500.0,
+                 6000.0, 6500.0)
+WOT_TORQUE_NM = (0.0, 95.0, 130.0, 150.0, 160.0, 168.0, 175.0, 180.0, 183.0, 180.0, 174.0, 165.0, 150.0, 120.0)
+
+
+@dataclass(frozen=True)
+class EngineParams:
+    torque_lag_s: float = field(default=0.1, metadata={"min": 0.005, "max": 1.0})   # DESIGN.md guess
+    friction_torque_nm: float = field(default=12.0, metadata={"min": 0.0, "max": 60.0})  # at 3000 rpm, guess
+    idle_speed_rpm: float = field(default=750.0, metadata={"min": 400.0, "max": 1500.0})
+    idle_gain_nm_per_rpm: float = field(default=0.4, metadata={"min": 0.0, "max": 10.0})  # governor P gain
+    idle_torque_max_nm: float = field(default=60.0, metadata={"min": 0.0, "max": 200.0})
+    # ECU torque estimate error (paper's "torque estimation error"): T_est = (1+gain) T_e + bias + U(-b, b)
+    estimate_bias_nm: float = field(default=0.0, metadata={"min": -100.0, "max": 100.0})
+    estimate_gain_error: float = field(default=0.0, metadata={"min": -0.5, "max": 0.5})
+    estimate_random_nm: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0})
+    estimate_seed: int = 1
+
+
+def _interp1(xs: tuple, ys: tuple, x: float) -> float:
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[-1]:
+        return ys[-1]
+    i = 1
+    while xs[i] < x:
+        i += 1
+    f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+    return ys[i - 1] + f * (ys[i] - ys[i - 1])
+
+
+class Engine:
+    """Static torque request and the ECU estimate; the lag state lives in the plant state vector."""
+
+    def __init__(self, p: EngineParams):
+        self.p = p
+        self._rng = random.Random(p.estimate_seed)
+
+    def torque_request_nm(self, throttle_pct: float, w_e_radps: float) -> float:
+        """Indicated torque the engine heads for (before the lag): map x throttle - friction + idle governor."""
+        p = self.p
+        n = w_e_radps * RADPS_TO_RPM
+        thr = min(max(throttle_pct, 0.0), 100.0) / 100.0
+        friction = p.friction_torque_nm * (0.5 + 0.5 * max(n, 0.0) / 3000.0)
+        torque = _interp1(WOT_SPEED_RPM, WOT_TORQUE_NM, n) * thr - friction
+        if n < p.idle_speed_rpm:
+            torque += min(p.idle_gain_nm_per_rpm * (p.idle_speed_rpm - n), p.idle_torque_max_nm) + friction
+        return torque
+
+    def torque_derivative(self, torque_nm: float, request_nm: float) -> float:
+        """d T_e / dt of the first-order lag (N m/s)."""
+        return (request_nm - torque_nm) / self.p.torque_lag_s
+
+    def estimate_nm(self, torque_nm: float) -> float:
+        """ECU estimate with bias, gain error and a bounded uniform random error (new draw per call)."""
+        p = self.p
+        noise = self._rng.uniform(-p.estimate_random_nm, p.estimate_random_nm) if p.estimate_random_nm else 0.0
+        return (1.0 + p.estimate_gain_error) * torque_nm + p.estimate_bias_nm + noise
+
+
+def idle_speed_radps(p: EngineParams) -> float:
+    return p.idle_speed_rpm / RADPS_TO_RPM
+
+

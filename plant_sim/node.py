@@ -1,0 +1,99 @@
+"""Plant node: apply the duty received on CAN, integrate 10 ms at the plant step, publish the frames.
+
+The node is given its bus (any ``can.BusABC``), codec and the plant; the driver and road inputs come
+from ``environment(t_s) -> (throttle_pct, grade_pct, gear)``. If no valid TCC command arrives for
+``command_timeout_s`` the duty falls to 0 % (the solenoid's unpowered state: clutch open).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import can
+
+from .actuator import solenoid_pressure_bar
+from .torque_converter import RADPS_TO_RPM
+
+MSG_SPEEDS = "PT_Speeds"
+MSG_ENGINE_TORQUE = "PT_EngineTorque"
+MSG_PRESSURE_TRUE = "BENCH_PressureTrue"
+MSG_TCC_COMMAND = "TCU_TccCommand"
+MODE_OPEN = 0
+
+
+@dataclass(frozen=True)
+class PlantNodeParams:
+    period_s: float = field(default=0.01, metadata={"min": 0.001, "max": 0.1})
+    command_timeout_s: float = field(default=0.1, metadata={"min": 0.01, "max": 10.0})
+    publish_bench_frame: bool = True
+
+
+class PlantNode:
+    """``tick(t_s)``: read commands, advance the plant by one period, publish at the new time."""
+
+    def __init__(self, bus: can.BusABC, codec, plant, environment, params: PlantNodeParams = PlantNodeParams(),
+                 frame_log: can.Listener | None = None):
+        self.bus = bus
+        self.plant = plant
+        self.environment = environment
+        self.params = params
+        self.frame_log = frame_log
+        self.receiver = codec.receiver([MSG_TCC_COMMAND])
+        self.speeds_sender = codec.sender(MSG_SPEEDS)
+        self.torque_sender = codec.sender(MSG_ENGINE_TORQUE)
+        self.truth_sender = codec.sender(MSG_PRESSURE_TRUE)
+        self.last_command_s = -math.inf
+        self.tx_frames = 0
+        self.stamp_offset_s = 0.0  # added to node time for frame timestamps (epoch in real time)
+        self.engine_torque_estimate_nm = 0.0
+
+    def _drain_bus(self, t_s: float) -> None:
+        while True:
+            msg = self.bus.recv(timeout=0.0)
+            if msg is None:
+                return
+            if self.frame_log is not None:
+                self.frame_log(msg)
+            decoded = self.receiver.decode(msg)
+            if decoded is None:
+                continue
+            _, values = decoded
+            mode = int(values["TccMode"])
+            self.plant.inputs.duty_pct = 0.0 if mode == MODE_OPEN else float(values["TccDuty"])
+            self.last_command_s = t_s
+
+    def _send(self, sender, values: dict, t_s: float) -> None:
+        msg = sender.build(values, t_s + self.stamp_offset_s)
+        self.bus.send(msg)
+        self.tx_frames += 1
+        if self.frame_log is not None:
+            self.frame_log(msg)
+
+    def tick(self, t_s: float) -> None:
+        plant = self.plant
+        self._drain_bus(t_s)
+        if t_s - self.last_command_s > self.params.command_timeout_s:
+            plant.inputs.duty_pct = 0.0
+        throttle, grade, gear = self.environment(t_s)
+        plant.inputs.throttle_pct = throttle
+        plant.inputs.grade_pct = grade
+        plant.set_gear(gear)
+        plant.advance(self.params.period_s)
+        self.publish(t_s + self.params.period_s)
+
+    def publish(self, t_s: float) -> None:
+        plant = self.plant
+        out = plant.outputs()
+        self.engine_torque_estimate_nm = plant.parts.engine.estimate_nm(out.engine_torque_nm)
+        self._send(self.speeds_sender, {
+            "SlipSpeed": out.slip_rpm,
+            "EngineSpeed": max(out.engine_speed_radps, 0.0) * RADPS_TO_RPM,
+            "TurbineSpeed": max(out.turbine_speed_radps, 0.0) * RADPS_TO_RPM}, t_s)
+        self._send(self.torque_sender, {
+            "EngineTorqueEst": self.engine_torque_estimate_nm, "ThrottlePos": plant.inputs.throttle_pct,
+            "Gear": plant.inputs.gear, "VehicleSpeed": max(out.vehicle_speed_mps, 0.0) * 3.6}, t_s)
+        if self.params.publish_bench_frame:
+            self._send(self.truth_sender, {
+                "PressureTrue": out.pressure_bar,
+                "SolenoidPressure": solenoid_pressure_bar(plant.actuator.x),
+                "TccDutyApplied": plant.inputs.duty_pct}, t_s)

@@ -1,0 +1,41 @@
+"""TCC slip controller: feedforward pressure from the drivetrain model plus PI on the slip error.
+
+The controller outputs a desired clutch pressure (bar); the actuator model's inverse static map turns
+it into PWM duty (%). Slip in rpm, positive when the engine drives. Anti-windup by clamping the
+integrator when the duty saturates.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class SlipControllerParams:
+    kp_bar_per_rpm: float = field(default=0.004, metadata={"min": 0.0, "max": 1.0})
+    ki_bar_per_rpm_s: float = field(default=0.02, metadata={"min": 0.0, "max": 10.0})
+    pressure_min_bar: float = field(default=-1.0, metadata={"min": -5.0, "max": 0.0})
+    pressure_max_bar: float = field(default=4.0, metadata={"min": 0.0, "max": 10.0})
+    feedforward: bool = True
+
+
+class SlipController:
+    """``step(target_slip_rpm, slip_rpm, feedforward_bar, dt_s) -> pressure demand (bar)``."""
+
+    def __init__(self, p: SlipControllerParams):
+        self.p = p
+        self.integral_bar = 0.0
+
+    def reset(self, integral_bar: float = 0.0) -> None:
+        self.integral_bar = integral_bar
+
+    def step(self, target_slip_rpm: float, slip_rpm: float, feedforward_bar: float, dt_s: float) -> float:
+        p = self.p
+        # more slip than wanted -> more pressure
+        error = slip_rpm - target_slip_rpm
+        ff = feedforward_bar if p.feedforward else 0.0
+        candidate = self.integral_bar + p.ki_bar_per_rpm_s * error * dt_s
+        demand = ff + p.kp_bar_per_rpm * error + candidate
+        if p.pressure_min_bar < demand < p.pressure_max_bar:
+            self.integral_bar = candidate  # integrate only while not saturated (anti-windup)
+        demand = ff + p.kp_bar_per_rpm * error + self.integral_bar
+        return min(max(demand, p.pressure_min_bar), p.pressure_max_bar)

@@ -1,0 +1,86 @@
+"""The TCU's own (nominal) model of the mechanical subsystem, from its calibration data.
+
+The TCU knows the car only through CAN and its calibration: converter K/TR tables, nominal inertias,
+clutch gain and damping. From the CAN signals it computes the known part of the slip dynamics
+(DESIGN.md §4):  f = (T_e - T_p)/I_e - (T_t - T_l/(r_t r_f))/I_v   [rad/s^2],
+and the clutch pressure that would balance the engine at steady slip (the controller's feedforward).
+Speeds rad/s, torques N m, pressure bar.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class DrivetrainCalibration:
+    """Nominal values the TCU is calibrated with (not the plant's truth)."""
+
+    engine_inertia_kgm2: float = field(default=0.2, metadata={"min": 0.01, "max": 2.0})
+    vehicle_inertia_by_gear_kgm2: tuple[float, ...] = (1.04, 3.45, 8.01, 15.74)  # at the turbine, 1400 kg
+    clutch_gain_nm_per_bar: float = field(default=27.5, metadata={"min": 1.0, "max": 200.0})
+    damping_nms_per_rad: float = field(default=1.0, metadata={"min": 0.0, "max": 10.0})
+    # converter calibration: speed ratio grid, K [rpm/sqrt(N m)], torque ratio (drive side only)
+    converter_speed_ratio: tuple[float, ...] = ()
+    converter_k_rpm_per_sqrt_nm: tuple[float, ...] = ()
+    converter_torque_ratio: tuple[float, ...] = ()
+    # road load at the turbine in N m: a0 + a2 * v^2 (v in m/s) divided by overall ratio
+    road_load_a0_n: float = 180.0    # m g f_r, 1400 kg, f_r 0.013
+    road_load_a2_n_per_mps2: float = 0.40  # 0.5 rho C_d A
+    tire_radius_m: float = 0.30
+    overall_ratio_by_gear: tuple[float, ...] = (11.487, 6.180, 4.042, 2.878)
+
+
+class DrivetrainModel:
+    """Evaluates the calibrated converter and the known slip-dynamics term ``f``."""
+
+    def __init__(self, cal: DrivetrainCalibration):
+        if not cal.converter_speed_ratio:
+            raise ValueError("drivetrain calibration needs converter tables")
+        n = len(cal.converter_speed_ratio)
+        if len(cal.converter_k_rpm_per_sqrt_nm) != n or len(cal.converter_torque_ratio) != n:
+            raise ValueError("converter calibration tables must have equal lengths")
+        self.cal = cal
+        sr = list(cal.converter_speed_ratio) + [1.0]
+        capacity = list(1.0 / np.asarray(cal.converter_k_rpm_per_sqrt_nm) ** 2) + [0.0]
+        self._sr = np.asarray(sr)
+        self._capacity = np.asarray(capacity)
+        self._tr = np.asarray(list(cal.converter_torque_ratio) + [1.0])
+
+    def converter_torques(self, w_e_radps: float, w_t_radps: float) -> tuple[float, float]:
+        """Impeller and turbine torque (N m) in drive; 0 when the engine does not drive the turbine."""
+        n_e = w_e_radps * RADPS_TO_RPM
+        if n_e <= 0.0 or w_t_radps >= w_e_radps:
+            return 0.0, 0.0
+        sr = max(w_t_radps, 0.0) / w_e_radps
+        t_p = float(np.interp(sr, self._sr, self._capacity)) * n_e * n_e
+        return t_p, float(np.interp(sr, self._sr, self._tr)) * t_p
+
+    def inertias(self, gear: int) -> tuple[float, float]:
+        by_gear = self.cal.vehicle_inertia_by_gear_kgm2
+        return self.cal.engine_inertia_kgm2, by_gear[min(max(gear, 1), len(by_gear)) - 1]
+
+    def road_load_at_turbine_nm(self, vehicle_speed_mps: float, gear: int) -> float:
+        cal = self.cal
+        ratio = cal.overall_ratio_by_gear[min(max(gear, 1), len(cal.overall_ratio_by_gear)) - 1]
+        force = cal.road_load_a0_n + cal.road_load_a2_n_per_mps2 * vehicle_speed_mps * abs(vehicle_speed_mps)
+        return force * cal.tire_radius_m / ratio
+
+    def known_slip_dynamics(self, w_e_radps: float, w_t_radps: float, engine_torque_nm: float,
+                            vehicle_speed_mps: float, gear: int) -> float:
+        """f = (T_e - T_p)/I_e - (T_t - T_l/(r_t r_f))/I_v in rad/s^2 (T_e is the ECU estimate)."""
+        t_p, t_t = self.converter_torques(w_e_radps, w_t_radps)
+        i_e, i_v = self.inertias(gear)
+        return (engine_torque_nm - t_p) / i_e - (t_t - self.road_load_at_turbine_nm(vehicle_speed_mps, gear)) / i_v
+
+    def feedforward_pressure_bar(self, w_e_radps: float, w_t_radps: float, engine_torque_nm: float,
+                                 vehicle_speed_mps: float, gear: int) -> float:
+        """Pressure that makes dy/dt = 0 at the current slip: k_c P = f / (1/I_e + 1/I_v) - c y."""
+        i_e, i_v = self.inertias(gear)
+        f = self.known_slip_dynamics(w_e_radps, w_t_radps, engine_torque_nm, vehicle_speed_mps, gear)
+        slip = w_e_radps - w_t_radps
+        return (f / (1.0 / i_e + 1.0 / i_v) - self.cal.damping_nms_per_rad * slip) / self.cal.clutch_gain_nm_per_bar

@@ -1,0 +1,235 @@
+"""TCU emulator node: one 100 Hz cycle = read CAN, estimate pressure, control slip, send CAN, log a row.
+
+The node is given its bus (any ``can.BusABC``), codec and the objects it runs; it knows nothing of the
+plant. The bench-only true-pressure frame is decoded for the log only: no estimator or controller ever
+sees it (``bench_pressure_bar`` is written to the log row and read nowhere else).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import can
+
+RADPS_PER_RPM = 2.0 * math.pi / 60.0
+KPH_PER_MPS = 3.6
+
+MSG_SPEEDS = "PT_Speeds"
+MSG_ENGINE_TORQUE = "PT_EngineTorque"
+MSG_PRESSURE_TRUE = "BENCH_PressureTrue"
+MSG_TCC_COMMAND = "TCU_TccCommand"
+MSG_OBSERVER = "TCU_Observer"
+
+MODE_OPEN, MODE_SLIP_CONTROL, MODE_LOCK, MODE_IDENTIFICATION, MODE_FIXED_DUTY = 0, 1, 2, 3, 4
+STATUS_INIT, STATUS_CONVERGING, STATUS_VALID, STATUS_INPUT_INVALID = 0, 1, 2, 3
+
+SIGNAL_COLUMNS = ("t_s", "slip_rpm", "target_slip_rpm", "duty_pct", "pressure_true_bar", "pressure_est_bar",
+                  "pressure_pred_bar", "pressure_luen_bar", "pressure_demand_bar", "engine_speed_rpm",
+                  "turbine_speed_rpm", "engine_torque_est_nm", "vehicle_speed_kph", "gear", "mode",
+                  "inputs_valid", "late")
+
+
+@dataclass(frozen=True)
+class TcuParams:
+    cycle_s: float = field(default=0.01, metadata={"min": 0.001, "max": 0.1})
+    input_timeout_cycles: int = field(default=5, metadata={"min": 1, "max": 100})
+    duty_min_pct: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0})
+    duty_max_pct: float = field(default=100.0, metadata={"min": 0.0, "max": 100.0})
+
+
+class InverseStaticMap:
+    """Duty (%) for a desired steady-state pressure (bar), from a model's static curve.
+
+    The curve is made monotone (running maximum from the zero-pressure duty upwards) before inversion.
+    """
+
+    def __init__(self, static_pressure_bar, duty_min_pct: float = 0.0, duty_max_pct: float = 100.0,
+                 step_pct: float = 0.1):
+        n = int(round((duty_max_pct - duty_min_pct) / step_pct)) + 1
+        duties = [duty_min_pct + i * step_pct for i in range(n)]
+        pressures = [static_pressure_bar(d) for d in duties]
+        mono_p, mono_d = [], []
+        best = -math.inf
+        for d, p in zip(duties, pressures):
+            if p > best + 1e-9:
+                best = p
+                mono_p.append(p)
+                mono_d.append(d)
+        self._p = mono_p
+        self._d = mono_d
+
+    def duty_pct(self, pressure_bar: float) -> float:
+        ps, ds = self._p, self._d
+        if pressure_bar <= ps[0]:
+            return ds[0]
+        if pressure_bar >= ps[-1]:
+            return ds[-1]
+        lo, hi = 0, len(ps) - 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if ps[mid] <= pressure_bar:
+                lo = mid
+            else:
+                hi = mid
+        f = (pressure_bar - ps[lo]) / (ps[hi] - ps[lo])
+        return ds[lo] + f * (ds[hi] - ds[lo])
+
+
+@dataclass
+class CanInputs:
+    """Latest accepted values from CAN (the TCU's view of the car)."""
+
+    slip_rpm: float = 0.0
+    engine_speed_rpm: float = 0.0
+    turbine_speed_rpm: float = 0.0
+    engine_torque_est_nm: float = 0.0
+    throttle_pct: float = 0.0
+    gear: int = 0
+    vehicle_speed_kph: float = 0.0
+    speeds_age_cycles: int = 10**6
+    torque_age_cycles: int = 10**6
+
+
+class TcuNode:
+    """The TCU application. ``cycle(t_s, late)`` runs one task period and returns the log row.
+
+    ``duty_schedule``: optional sequence of duties (%) sent one per cycle in identification mode instead
+    of the slip controller's output (then the last value is held).
+    ``observer`` / ``luenberger``: optional estimators with ``reset(slip_radps, pressure_bar)`` and
+    ``step(slip_radps, v, f_radps2) -> pressure_bar``.
+    """
+
+    def __init__(self, bus: can.BusABC, codec, params: TcuParams, drivetrain, actuator_model, controller,
+                 predictor, target_slip_rpm, observer=None, luenberger=None, duty_schedule=None,
+                 frame_log: can.Listener | None = None, initial_pressure_error_bar: float = 0.0):
+        self.bus = bus
+        self.params = params
+        self.drivetrain = drivetrain
+        self.model = actuator_model
+        self.controller = controller
+        self.predictor = predictor
+        self.observer = observer
+        self.luenberger = luenberger
+        self.target_slip_rpm = target_slip_rpm
+        self.duty_schedule = duty_schedule
+        self.frame_log = frame_log
+        self.initial_pressure_error_bar = initial_pressure_error_bar
+        if actuator_model is None and duty_schedule is None:
+            raise ValueError("the TCU needs an actuator model unless it only plays a duty schedule")
+        self.inverse_map = None if actuator_model is None else InverseStaticMap(
+            actuator_model.static_pressure_bar, params.duty_min_pct, params.duty_max_pct)
+        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_PRESSURE_TRUE])
+        self.command_sender = codec.sender(MSG_TCC_COMMAND)
+        self.observer_sender = codec.sender(MSG_OBSERVER)
+        self.inputs = CanInputs()
+        self.bench_pressure_bar = math.nan  # log only
+        self.duty_pct = 0.0
+        self.mode = MODE_OPEN
+        self.estimating = False
+        self.k = 0
+        self.tx_frames = 0
+        self.stamp_offset_s = 0.0  # added to node time for frame timestamps (epoch in real time)
+        self.rows: list[tuple] = []
+        self.pressure_est_bar = self.pressure_pred_bar = self.pressure_luen_bar = 0.0
+
+    # -- CAN in ---------------------------------------------------------------------------------
+    def _drain_bus(self) -> None:
+        bus, receiver, inputs, log = self.bus, self.receiver, self.inputs, self.frame_log
+        while True:
+            msg = bus.recv(timeout=0.0)
+            if msg is None:
+                return
+            if log is not None:
+                log(msg)
+            decoded = receiver.decode(msg)
+            if decoded is None:
+                continue
+            name, values = decoded
+            if name == MSG_SPEEDS:
+                inputs.slip_rpm = values["SlipSpeed"]
+                inputs.engine_speed_rpm = values["EngineSpeed"]
+                inputs.turbine_speed_rpm = values["TurbineSpeed"]
+                inputs.speeds_age_cycles = 0
+            elif name == MSG_ENGINE_TORQUE:
+                inputs.engine_torque_est_nm = values["EngineTorqueEst"]
+                inputs.throttle_pct = values["ThrottlePos"]
+                inputs.gear = int(values["Gear"])
+                inputs.vehicle_speed_kph = values["VehicleSpeed"]
+                inputs.torque_age_cycles = 0
+            else:  # MSG_PRESSURE_TRUE: bench sensor, for the log only
+                self.bench_pressure_bar = values["PressureTrue"]
+
+    def _send(self, sender, values: dict, t_s: float) -> None:
+        msg = sender.build(values, t_s + self.stamp_offset_s)
+        self.bus.send(msg)
+        self.tx_frames += 1
+        if self.frame_log is not None:
+            self.frame_log(msg)
+
+    # -- one task period ------------------------------------------------------------------------
+    def cycle(self, t_s: float, late: bool = False) -> tuple:
+        p = self.params
+        inputs = self.inputs
+        inputs.speeds_age_cycles += 1
+        inputs.torque_age_cycles += 1
+        self._drain_bus()
+        valid = (inputs.speeds_age_cycles <= p.input_timeout_cycles
+                 and inputs.torque_age_cycles <= p.input_timeout_cycles and inputs.gear >= 1)
+        target = self.target_slip_rpm(t_s)
+        w_e = inputs.engine_speed_rpm * RADPS_PER_RPM
+        w_t = inputs.turbine_speed_rpm * RADPS_PER_RPM
+        slip_radps = inputs.slip_rpm * RADPS_PER_RPM
+        speed_mps = inputs.vehicle_speed_kph / KPH_PER_MPS
+        demand = math.nan
+        if not valid:
+            # fail-safe: open the clutch (duty 0) until speeds and torque are fresh again
+            self.mode, duty = MODE_OPEN, 0.0
+            self.controller.reset()
+        elif self.duty_schedule is not None:
+            self.mode = MODE_IDENTIFICATION
+            schedule = self.duty_schedule
+            duty = schedule[min(self.k, len(schedule) - 1)]
+        else:
+            self.mode = MODE_SLIP_CONTROL
+            ff = self.drivetrain.feedforward_pressure_bar(w_e, w_t, inputs.engine_torque_est_nm, speed_mps,
+                                                          inputs.gear)
+            demand = self.controller.step(target, inputs.slip_rpm, ff, p.cycle_s)
+            duty = self.inverse_map.duty_pct(demand)
+        duty = min(max(duty, p.duty_min_pct), p.duty_max_pct)
+        self.duty_pct = duty
+
+        # estimators see only CAN inputs and the TCU's own duty
+        if valid and not self.estimating and self.predictor is not None:
+            self.predictor.reset(None, duty)
+            start = self.initial_pressure_error_bar
+            for est in (self.observer, self.luenberger):
+                if est is not None:
+                    est.reset(slip_radps, start)
+            self.estimating = True
+        status = STATUS_INPUT_INVALID if not valid else STATUS_VALID
+        if self.estimating:
+            self.pressure_pred_bar = self.predictor.step(duty)
+            if self.observer is not None or self.luenberger is not None:
+                v = self.model.nonlinearity(duty)
+                f = self.drivetrain.known_slip_dynamics(w_e, w_t, inputs.engine_torque_est_nm, speed_mps,
+                                                        max(inputs.gear, 1))
+                if self.observer is not None:
+                    self.pressure_est_bar = self.observer.step(slip_radps, v, f)
+                if self.luenberger is not None:
+                    self.pressure_luen_bar = self.luenberger.step(slip_radps, v, f)
+            if self.observer is None:
+                self.pressure_est_bar = self.pressure_pred_bar
+        else:
+            status = STATUS_INIT
+
+        self._send(self.command_sender, {"TccMode": self.mode, "TccDuty": duty, "TargetSlip": target}, t_s)
+        self._send(self.observer_sender, {"ObserverStatus": status, "PressureEst": self.pressure_est_bar,
+                                          "PressurePred": self.pressure_pred_bar,
+                                          "PressureLuen": self.pressure_luen_bar}, t_s)
+        row = (t_s, inputs.slip_rpm, target, duty, self.bench_pressure_bar, self.pressure_est_bar,
+               self.pressure_pred_bar, self.pressure_luen_bar, demand, inputs.engine_speed_rpm,
+               inputs.turbine_speed_rpm, inputs.engine_torque_est_nm, inputs.vehicle_speed_kph, inputs.gear,
+               self.mode, int(valid), int(late))
+        self.rows.append(row)
+        self.k += 1
+        return row

@@ -1,0 +1,76 @@
+"""Closed loop in lockstep on a simulated clock: the TCU holds the target slip over CAN."""
+import can
+import cantools
+import numpy as np
+import pytest
+from cantools.autosar.end_to_end import check_profile2_crc
+
+from hil.codec import DEFAULT_DBC_PATH, Codec
+from hil.config import load_bench_config
+from hil.run import run_lockstep
+from hil.scenario import load_scenario, scenario_from_mapping
+
+CFG = load_bench_config()
+
+
+def _steady_slip_error(rows, t_from, t_to):
+    a = np.asarray(rows, dtype=float)
+    sel = (a[:, 0] >= t_from) & (a[:, 0] < t_to)
+    return a[sel, 1] - a[sel, 2]
+
+
+def test_lockstep_run_directory_and_can_log(tmp_path):
+    scenario = load_scenario("slip-steps")
+    result = run_lockstep(CFG, scenario, str(tmp_path), codec=Codec.from_dbc())
+    s = result.summary
+    assert s["mode"] == "lockstep" and s["cycles"] == 3000
+    assert s["frames"]["rejected"] == 0 and s["timing"]["deadline_misses"] == 0
+    assert s["timing"]["period_us"]["p50"] == pytest.approx(10_000.0)
+    db = cantools.database.load_file(DEFAULT_DBC_PATH)
+    codec = Codec.from_dbc()
+    counts = {}
+    last_counter = {}
+    for msg in can.BLFReader(str(tmp_path / "can.blf")):
+        m = db.get_message_by_frame_id(msg.arbitration_id)
+        counter = msg.data[1] & 0x0F
+        assert check_profile2_crc(msg.data, codec.spec(m.name).data_ids[counter])
+        if m.name in last_counter:
+            assert counter == (last_counter[m.name] + 1) % 16
+        last_counter[m.name] = counter
+        counts[m.name] = counts.get(m.name, 0) + 1
+    for name in ("PT_Speeds", "PT_EngineTorque", "TCU_TccCommand", "TCU_Observer", "BENCH_PressureTrue"):
+        assert counts[name] == pytest.approx(3000, abs=2), name
+    header = (tmp_path / "signals.csv").read_text().splitlines()[0].split(",")
+    assert header[:6] == ["t_s", "slip_rpm", "target_slip_rpm", "duty_pct", "pressure_true_bar",
+                          "pressure_est_bar"]
+
+
+def test_slip_tracks_each_target_step():
+    scenario = load_scenario("slip-steps")
+    rows = run_lockstep(CFG, scenario, None).tcu.rows
+    # last 3 s of each plateau of the default scenario: 80, 40, 120, 60 rpm
+    for t_from, t_to in ((5, 8), (13, 16), (20, 23), (27, 30)):
+        err = _steady_slip_error(rows, t_from, t_to)
+        assert np.sqrt(np.mean(err**2)) < 5.0, (t_from, t_to)
+        assert abs(np.mean(err)) < 2.0
+
+
+def test_lockstep_is_deterministic():
+    scenario = scenario_from_mapping({"name": "short", "duration_s": 2.0}, "<test>")
+    a = run_lockstep(CFG, scenario, None).tcu.rows
+    b = run_lockstep(CFG, scenario, None).tcu.rows
+    assert a == b
+
+
+def test_fail_safe_opens_clutch_without_plant_frames():
+    """A TCU that stops hearing the plant falls back to duty 0 (clutch open) within the input timeout."""
+    from hil.assembly import build_tcu_node
+    scenario = scenario_from_mapping({"name": "silent", "duration_s": 1.0}, "<test>")
+    bus = can.Bus(interface="virtual", channel="silent-test", receive_own_messages=False)
+    try:
+        tcu = build_tcu_node(CFG, scenario, bus, Codec.from_dbc())
+        rows = [tcu.cycle(k * 0.01) for k in range(10)]
+    finally:
+        bus.shutdown()
+    assert all(r[3] == 0.0 for r in rows)  # duty_pct
+    assert all(r[14] == 0 for r in rows)   # mode Open

@@ -1,0 +1,103 @@
+"""Codec: every DBC message round-trips through cantools; E2E CRC and counter are checked on receive."""
+import can
+import cantools
+import pytest
+from cantools.autosar.end_to_end import check_profile2_crc
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hil.codec import (DEFAULT_DBC_PATH, REJECT_COUNTER_REPEAT, REJECT_CRC, REJECT_DLC, REJECT_SEQUENCE,
+                       Codec)
+
+CODEC = Codec.from_dbc()
+DB = cantools.database.load_file(DEFAULT_DBC_PATH)
+
+
+def _payload_signals(message):
+    return [s for s in message.signals if not s.name.endswith(("_CRC", "_Counter"))]
+
+
+def test_matrix_is_500k_11bit_10ms_and_every_frame_e2e_protected():
+    assert CODEC.bitrate() == 500_000
+    assert len(DB.messages) == 5
+    for m in DB.messages:
+        assert not m.is_extended_frame and m.frame_id < 0x800
+        assert m.cycle_time == 10
+        assert CODEC.spec(m.name).data_ids is not None
+
+
+@pytest.mark.parametrize("name", [m.name for m in DB.messages])
+@settings(max_examples=60, deadline=None)
+@given(data=st.data())
+def test_round_trip_every_message(name, data):
+    message = DB.get_message_by_name(name)
+    values = {}
+    for s in _payload_signals(message):
+        steps = data.draw(st.integers(min_value=round((s.minimum - s.offset) / s.scale),
+                                      max_value=round((s.maximum - s.offset) / s.scale)))
+        values[s.name] = steps * s.scale + s.offset
+    sender = CODEC.sender(name)
+    receiver = CODEC.receiver([name])
+    for counter in range(3):
+        frame = sender.build(values)
+        assert frame.arbitration_id == message.frame_id and len(frame.data) == message.length
+        assert frame.data[1] & 0x0F == counter
+        assert check_profile2_crc(frame.data, CODEC.spec(name).data_ids[counter])
+        decoded_name, decoded = receiver.decode(frame)
+        assert decoded_name == name
+        for key, value in values.items():
+            assert decoded[key] == pytest.approx(value, abs=message.get_signal_by_name(key).scale / 2)
+    assert receiver.stats.accepted == 3 and receiver.stats.rejected == 0
+
+
+def _frame(name="PT_Speeds", **values):
+    return CODEC.sender(name).build({"SlipSpeed": 50.0, "EngineSpeed": 1600.0, "TurbineSpeed": 1550.0, **values})
+
+
+def test_corrupted_crc_is_rejected():
+    frame = _frame()
+    data = bytearray(frame.data)
+    data[3] ^= 0x10
+    receiver = CODEC.receiver(["PT_Speeds"])
+    assert receiver.decode(can.Message(arbitration_id=frame.arbitration_id, data=data, is_extended_id=False)) is None
+    assert receiver.stats.rejected_by_reason[REJECT_CRC] == 1
+
+
+def test_wrong_dlc_is_rejected():
+    frame = _frame()
+    receiver = CODEC.receiver(["PT_Speeds"])
+    short = can.Message(arbitration_id=frame.arbitration_id, data=frame.data[:6], is_extended_id=False)
+    assert receiver.decode(short) is None
+    assert receiver.stats.rejected_by_reason[REJECT_DLC] == 1
+
+
+def test_repeated_counter_rejected_and_gap_counted_as_lost():
+    sender = CODEC.sender("PT_Speeds")
+    receiver = CODEC.receiver(["PT_Speeds"], max_delta_counter=2)
+    values = {"SlipSpeed": 10.0, "EngineSpeed": 1000.0, "TurbineSpeed": 990.0}
+    first = sender.build(values)
+    assert receiver.decode(first) is not None
+    assert receiver.decode(first) is None  # same counter again: stale frame
+    sender.build(values)  # counter 1 lost on the wire
+    assert receiver.decode(sender.build(values)) is not None  # counter 2: delta 2 accepted
+    for _ in range(3):
+        sender.build(values)  # 3, 4, 5 lost
+    assert receiver.decode(sender.build(values)) is None  # counter 6: delta 4 > max
+    assert receiver.stats.rejected_by_reason[REJECT_COUNTER_REPEAT] == 1
+    assert receiver.stats.rejected_by_reason[REJECT_SEQUENCE] == 1
+    assert receiver.stats.lost == 1
+
+
+def test_unknown_id_ignored_not_rejected():
+    receiver = CODEC.receiver(["PT_Speeds"])
+    assert receiver.decode(can.Message(arbitration_id=0x7FF, data=bytes(8), is_extended_id=False)) is None
+    assert receiver.stats.ignored == 1 and receiver.stats.rejected == 0
+
+
+@settings(max_examples=200, deadline=None)
+@given(payload=st.binary(min_size=0, max_size=8), frame_id=st.sampled_from([m.frame_id for m in DB.messages]))
+def test_random_payloads_never_raise(payload, frame_id):
+    receiver = CODEC.receiver([m.name for m in DB.messages])
+    result = receiver.decode(can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False))
+    assert result is None or result[0] in {m.name for m in DB.messages}
+    assert receiver.stats.accepted + receiver.stats.rejected == 1

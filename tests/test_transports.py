@@ -1,0 +1,63 @@
+"""The same nodes over other transports: two OS processes over python-can-remote; SocketCAN vcan0."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import can
+import cantools
+import pytest
+
+from hil.bus import free_loopback_port, socketcan_available
+from hil.codec import DEFAULT_DBC_PATH
+
+PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SOCKETCAN_OK, SOCKETCAN_WHY = socketcan_available()
+
+
+def _hil(*args, timeout=180):
+    return subprocess.run([sys.executable, "-m", "hil.cli", *args], cwd=PROJECT, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.mark.two_process
+def test_two_processes_over_python_can_remote(tmp_path):
+    pytest.importorskip("can_remote")
+    port = free_loopback_port()
+    out = tmp_path / "run"
+    proc = _hil("run", "--bus", "remote", "--remote-url", f"ws://127.0.0.1:{port}", "--duration", "4",
+                "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["mode"] == "realtime"
+    assert summary["bus"].startswith("remote:")
+    assert 380 <= summary["cycles"] <= 401
+    assert summary["frames"]["rejected"] == 0
+    # the TCU process received the plant's frames: its log decodes with the DBC
+    db = cantools.database.load_file(DEFAULT_DBC_PATH)
+    names = {db.get_message_by_frame_id(m.arbitration_id).name for m in can.BLFReader(str(out / "can.blf"))}
+    assert {"PT_Speeds", "PT_EngineTorque", "BENCH_PressureTrue", "TCU_TccCommand"} <= names
+    # the loop was closed across processes: the plant applied the TCU's duty (slip left its open-loop path)
+    assert summary["slip_error_rpm"]["samples"] > 100
+
+
+@pytest.mark.socketcan
+@pytest.mark.skipif(not SOCKETCAN_OK, reason=f"SocketCAN unavailable: {SOCKETCAN_WHY}")
+@pytest.mark.skipif(not os.path.exists("/sys/class/net/vcan0"), reason="no vcan0 interface "
+                    "(create it: modprobe vcan; ip link add dev vcan0 type vcan; ip link set up vcan0)")
+def test_two_processes_over_vcan0(tmp_path):
+    out = tmp_path / "run"
+    proc = _hil("run", "--bus", "vcan0", "--duration", "3", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["bus"] == "socketcan:vcan0"
+    assert summary["frames"]["rejected"] == 0
+    assert summary["cycles"] >= 290
+
+
+def test_virtual_bus_cannot_span_processes_is_a_clear_error(tmp_path):
+    proc = _hil("run", "--bus", "virtual", "--duration", "1", "--out", str(tmp_path / "r"))
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: python-can 'virtual' is in-process only")
+    assert "Traceback" not in proc.stderr
