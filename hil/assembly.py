@@ -52,11 +52,17 @@ def load_tcu_actuator_model(cfg: BenchConfig) -> IdentifiedActuator:
 
 
 def build_tcu_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=None, duty_schedule=None,
-                   model: IdentifiedActuator | None = None, observers=(None, None)) -> TcuNode:
+                   model: IdentifiedActuator | None = None, observers=None,
+                   observer_design_file: str | None = None) -> TcuNode:
+    """The TCU node; ``observers=None`` designs the robust and Luenberger observers for the scenario's gear
+    (or reads ``observer_design_file``), ``(None, None)`` runs without them (predictor only)."""
     if model is None and duty_schedule is None:
         model = load_tcu_actuator_model(cfg)
     drivetrain = DrivetrainModel(cfg.calibration)
-    observer, luenberger = observers
+    if observers is None and model is not None:
+        from .observer_setup import build_observers
+        observers = build_observers(cfg, model, scenario.gear, observer_design_file or cfg.observer.design_file)
+    observer, luenberger = observers or (None, None)
     node = TcuNode(bus, codec, cfg.tcu, drivetrain, model, SlipController(cfg.controller),
                    Predictor(model, "hammerstein") if model is not None else None, scenario.target_slip(), observer=observer,
                    luenberger=luenberger, duty_schedule=duty_schedule, frame_log=frame_log,

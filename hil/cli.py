@@ -115,10 +115,10 @@ def cmd_run(args) -> int:
         if bus_cfg.interface == "remote":
             os.makedirs(out, exist_ok=True)
             with RemoteServer(bus_cfg, log_path=os.path.join(out, "remote-server.log")):
-                summary = run_two_processes(scenario, bus_cfg, child_args, args.config, args.scenario,
+                summary = run_two_processes(cfg, scenario, bus_cfg, child_args, args.config, args.scenario,
                                             scenario.duration_s, out)
         else:
-            summary = run_two_processes(scenario, bus_cfg, child_args, args.config, args.scenario,
+            summary = run_two_processes(cfg, scenario, bus_cfg, child_args, args.config, args.scenario,
                                         scenario.duration_s, out)
         summary.setdefault("bus", bus_label(bus_cfg))
     print_summary(summary, out)
@@ -159,7 +159,7 @@ def cmd_tcu(args) -> int:
     cfg, scenario = _load(args)
     bus_cfg = bus_config_from_args(args, cfg.bus)
     out = args.out or default_out_dir()
-    result = run_tcu_realtime(cfg, scenario, bus_cfg, scenario.duration_s, out)
+    result = run_tcu_realtime(cfg, scenario, bus_cfg, scenario.duration_s, out, args.observer_design)
     print(f"tcu: {result['cycles']} cycles, {result['tx']} frames sent, results in {out}/")
     return EXIT_OK
 
@@ -183,6 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("tcu", help="run the TCU emulator node alone in real time")
     add_common(p)
+    p.add_argument("--observer-design", help="observer design file (hil design-observer); default: design at start")
     add_bus_options(p)
     p.set_defaults(func=cmd_tcu)
 

@@ -137,9 +137,25 @@ class BusConfig:
 
 @dataclass(frozen=True)
 class ObserverConfig:
-    """Robust observer design choices (DESIGN.md §4); file written by ``hil design-observer``."""
+    """Robust observer design choices and the uncertainty ranges it must withstand (DESIGN.md §4).
 
-    design_file: str = ""  # empty: design at start-up from the model and the ranges below
+    Ranges are what the TCU designer assumes of the car (paper Sec. 2), not the plant's truth.
+    """
+
+    model: str = "hammerstein"  # which identified actuator model the observer uses: hammerstein | reduced
+    design_file: str = ""  # empty: designed at start-up from the model file and these ranges
+    damping_range_nms_per_rad: tuple[float, float] = (0.5, 2.0)
+    friction_coefficient_nominal: float = field(default=0.12, metadata={"min": 0.01, "max": 1.0})
+    friction_coefficient_range: tuple[float, float] = (0.10, 0.15)
+    passenger_mass_range_kg: tuple[float, float] = (0.0, 400.0)
+    vehicle_mass_nominal_kg: float = field(default=1400.0, metadata={"min": 300.0, "max": 5000.0})
+    torque_error_max_nm: float = field(default=10.0, metadata={"min": 0.0, "max": 200.0})
+    slip_max_rpm: float = field(default=300.0, metadata={"min": 1.0, "max": 5000.0})
+    pressure_max_bar: float = field(default=4.5, metadata={"min": 0.1, "max": 20.0})
+    vehicle_torque_max_nm: float = field(default=120.0, metadata={"min": 0.0, "max": 2000.0})
+    l1_per_s: float = field(default=20.0, metadata={"min": -1.0, "max": 1.0e4})
+    eps_radps: float = field(default=0.5, metadata={"min": 1e-4, "max": 100.0})
+    eta_margin: float = field(default=1.2, metadata={"min": 1.0, "max": 100.0})
 
 
 @dataclass(frozen=True)

@@ -164,7 +164,7 @@ def add_subparser(subparsers) -> None:
     p.add_argument("--scenario", default="identification")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--samples", type=int, default=1024)
-    p.add_argument("--amplitude", type=float, default=15.0, help="multisine amplitude around the offset (%% duty)")
+    p.add_argument("--amplitude", type=float, default=30.0, help="multisine amplitude around the offset (%% duty)")
     p.add_argument("--offset", type=float, default=60.0, help="duty offset u_off (%%)")
     p.add_argument("--na", type=int, default=10, help="ARX orders na = nb")
     p.add_argument("--max-degree", type=int, default=4, help="highest Hammerstein polynomial degree tried")

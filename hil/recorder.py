@@ -6,11 +6,32 @@ import json
 import math
 import os
 
+import can
 import numpy as np
 
 from tcu_emulator.node import MODE_SLIP_CONTROL, SIGNAL_COLUMNS
 
-SLIP_SETTLE_S = 2.0  # slip error statistics exclude the first seconds (start-up transient)
+SLIP_SETTLE_S = 2.0
+CAN_LOG_FILE = "can.blf"
+
+
+class CanLog(can.Listener):
+    """The bench's CAN log: python-can's writer for the file's extension (BLF, ASC, candump .log...).
+
+    The bench is one bus, logged as channel 1: a transport's channel name (a virtual channel, a
+    python-can-remote URL) is dropped, since BLF would read trailing digits of it as a channel number.
+    """
+
+    def __init__(self, path: str):
+        self.path = path
+        self.writer = can.Logger(path)
+
+    def on_message_received(self, msg: can.Message) -> None:
+        msg.channel = None
+        self.writer.on_message_received(msg)
+
+    def stop(self) -> None:
+        self.writer.stop()  # slip error statistics exclude the first seconds (start-up transient)
 
 
 def write_signals_csv(path: str, rows: list[tuple], columns=SIGNAL_COLUMNS) -> None:

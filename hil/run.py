@@ -17,8 +17,6 @@ import sys
 import time
 import uuid
 
-import can
-
 from tcu_emulator.scheduler import PeriodicScheduler, RealClock, SimClock, period_statistics_us
 
 from . import recorder
@@ -64,7 +62,7 @@ class LockstepResult:
 
 
 def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec | None = None,
-                 duty_schedule=None, model=None, observers=(None, None), plant_bench_frame: bool | None = None,
+                 duty_schedule=None, model=None, observers=None, plant_bench_frame: bool | None = None,
                  write_files: bool = True) -> LockstepResult:
     """Run ``scenario`` in lockstep; write the run directory when ``out_dir`` is given."""
     codec = codec or Codec.from_dbc()
@@ -74,7 +72,7 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
         os.makedirs(out_dir, exist_ok=True)
     plant_bus = open_bus(bus_cfg, lockstep=True)
     tcu_bus = open_bus(bus_cfg, lockstep=True)
-    writer = can.BLFWriter(os.path.join(out_dir, "can.blf")) if (out_dir and write_files) else None
+    writer = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE)) if (out_dir and write_files) else None
     try:
         clock = SimClock(0.0)
         plant_node = build_plant_node(cfg, scenario, plant_bus, codec)
@@ -171,13 +169,13 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
 
 
 def run_tcu_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
-                     observers=(None, None)) -> dict:
+                     observer_design_file: str | None = None) -> dict:
     """``hil tcu``: the 100 Hz task in real time for ``duration_s``; writes signals.csv, can.blf, tcu.json."""
     codec = Codec.from_dbc()
     os.makedirs(out_dir, exist_ok=True)
     bus = open_bus(bus_cfg)
-    writer = can.BLFWriter(os.path.join(out_dir, "can.blf"))
-    node = build_tcu_node(cfg, scenario, bus, codec, frame_log=writer, observers=observers)
+    writer = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
+    node = build_tcu_node(cfg, scenario, bus, codec, frame_log=writer, observer_design_file=observer_design_file)
     clock = RealClock()
     node.stamp_offset_s = time.time() - clock.now()
     period = cfg.tcu.cycle_s
@@ -216,16 +214,25 @@ def node_command(role: str, bus_args: list[str], config_path: str | None, scenar
     return cmd
 
 
-def run_two_processes(scenario, bus_cfg: BusConfig, bus_args: list[str], config_path: str | None,
-                      scenario_arg: str, duration_s: float, out_dir: str, mode_note: str = "") -> dict:
-    """``hil run`` in real time: plant and TCU as two OS processes; merge their results into summary.json."""
+def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: list[str],
+                      config_path: str | None, scenario_arg: str, duration_s: float, out_dir: str) -> dict:
+    """``hil run`` in real time: plant and TCU as two OS processes; merge their results into summary.json.
+
+    The observer is designed here, once, and handed to the TCU process as a file (no scipy in its loop).
+    """
+    from .assembly import load_tcu_actuator_model
+    from .observer_setup import design_all_gears, write_designs
+
     os.makedirs(out_dir, exist_ok=True)
+    design_path = os.path.join(out_dir, "observer_design.yaml")
+    write_designs(design_path, design_all_gears(cfg, load_tcu_actuator_model(cfg)))
     plant_log = open(os.path.join(out_dir, "plant.log"), "wb")
     tcu_log = open(os.path.join(out_dir, "tcu.log"), "wb")
     plant = subprocess.Popen(node_command("plant", bus_args, config_path, scenario_arg, duration_s + 30.0,
                                           out_dir), stdout=plant_log, stderr=subprocess.STDOUT)
     try:
-        tcu = subprocess.run(node_command("tcu", bus_args, config_path, scenario_arg, duration_s, out_dir),
+        tcu = subprocess.run(node_command("tcu", bus_args, config_path, scenario_arg, duration_s, out_dir)
+                             + ["--observer-design", design_path],
                              stdout=tcu_log, stderr=subprocess.STDOUT, timeout=duration_s + 120.0)
     finally:
         if plant.poll() is None:
@@ -252,7 +259,7 @@ def run_two_processes(scenario, bus_cfg: BusConfig, bus_args: list[str], config_
     summary = {
         "scenario": scenario.name,
         "mode": "realtime",
-        "bus": bus_label(bus_cfg) + mode_note,
+        "bus": bus_label(bus_cfg),
         "duration_s": duration_s,
         "cycles": int(rows["t_s"].size),
         "pressure_error_bar": tcu_result["errors"]["pressure_error_bar"],

@@ -112,7 +112,7 @@ class ActuatorParams:
     sol_inlet_overlap_frac: float = _r(0.15, 0.0, 0.45, "guess: stroke fraction before the inlet opens")
     sol_exhaust_overlap_frac: float = _r(0.15, 0.0, 0.45, "guess: stroke fraction before the exhaust opens")
     sol_volume_cm3: float = _r(2.0, 0.1, 50.0, "guess: line #11 plus spool end chamber")
-    sol_accumulator_mm3_per_bar: float = _r(60.0, 0.0, 1000.0, "guess: damper on #11, tuned for the ripple")
+    sol_accumulator_mm3_per_bar: float = _r(20.0, 0.0, 1000.0, "guess: damper on #11, tuned for the ripple")
     # --- pressure modulator valve (#7 line -> #9) -----------------------------------------------
     line_pressure_bar: float = _r(10.0, 5.0, 25.0, "DESIGN.md: e.g. 10 bar line")
     modulator_setpoint_bar: float = _r(4.15, 2.0, 8.0, "guess: no-flow setpoint, ~4.0 bar when flowing (paper)")
@@ -123,13 +123,15 @@ class ActuatorParams:
     modulator_consumer_lpm_per_bar: float = _r(0.2, 0.0, 5.0, "guess: other consumers of #9 (laminar)")
     # --- pressure control valve (4-way spool) ---------------------------------------------------
     cv_signal_area_mm2: float = _r(78.5, 5.0, 500.0, "guess: 10 mm spool end under p_s")
-    cv_feedback_area_mm2: float = _r(50.0, 5.0, 500.0, "guess, tuned so that P_c(100 %) > 3.5 bar")
+    cv_feedback_area_mm2: float = _r(52.0, 5.0, 500.0, "guess, tuned so that P_c(100 %) > 3.5 bar")
     cv_spring_rate_N_per_mm: float = _r(5.0, 0.1, 100.0, "guess, tuned for the damping ratio")
     cv_spring2_rate_N_per_mm: float = _r(15.0, 0.0, 500.0, "guess: caged inner spring, tuned for the 75 % break")
     cv_spring2_free_mm: float = _r(0.35, 0.0, 5.0, "guess: free travel before the inner spring takes load")
-    cv_spring_preload_N: float = _r(14.0, 0.0, 200.0, "tuned so that P_c = 0 at 60 % duty")
-    cv_overlap_mm: float = _r(0.08, 0.0, 0.5, "guess: land overlap of the metering edges (dead band)")
-    cv_port_width_mm: float = _r(3.0, 0.1, 40.0, "guess: metering notch width")
+    cv_spring_preload_N: float = _r(6.0, 0.0, 200.0, "tuned so that P_c = 0 at 60 % duty")
+    cv_overlap_mm: float = _r(0.08, 0.0, 0.5, "guess: overlap of the feed edges (dead band at 60 %)")
+    cv_port_width_mm: float = _r(6.0, 0.1, 40.0, "guess: feed metering notch width")
+    cv_exhaust_underlap_mm: float = _r(0.03, 0.0, 0.5, "guess: exhaust edges open at centre (both vented)")
+    cv_exhaust_width_mm: float = _r(8.0, 0.1, 40.0, "guess: exhaust port width")
     cv_stroke_mm: float = _r(1.2, 0.2, 5.0, "guess: travel to the end stops")
     cv_spool_mass_g: float = _r(8.0, 0.5, 100.0, "guess: steel spool 10 mm x 20 mm")
     cv_dashpot_N_s_per_m: float = _r(270.0, 1.0, 1e5, "at 80 degC; guess, tuned so that f_n ~ 5 Hz")
@@ -140,12 +142,12 @@ class ActuatorParams:
     discharge_coeff: float = _r(0.65, 0.3, 0.9, "sharp-edged orifice, textbook")
     laminar_transition_bar: float = _r(0.02, 1e-4, 1.0, "numerical: laminar core of the orifice law")
     # --- engage / disengage chambers (converter apply side / release side) ----------------------
-    engage_volume_cm3: float = _r(1500.0, 10.0, 5000.0, "guess: apply side incl. converter torus")
-    disengage_volume_cm3: float = _r(600.0, 10.0, 5000.0, "guess: release chamber piston-cover")
+    engage_volume_cm3: float = _r(1000.0, 10.0, 5000.0, "guess: apply side incl. converter torus")
+    disengage_volume_cm3: float = _r(400.0, 10.0, 5000.0, "guess: release chamber piston-cover")
     chamber_bulk_modulus_bar: float = _r(1000.0, 50.0, 20000.0, "guess: aerated converter oil + housing")
     oil_bulk_modulus_bar: float = _r(12000.0, 1000.0, 20000.0, "ATF with little air, textbook ~1.2-1.5 GPa")
-    converter_leak_lpm_per_bar: float = _r(0.4, 0.0, 10.0, "at 80 degC; guess: flow past the clutch")
-    engage_drain_lpm_per_bar: float = _r(0.1, 0.0, 10.0, "at 80 degC; guess: cooler / sump leak")
+    converter_leak_lpm_per_bar: float = _r(0.15, 0.0, 10.0, "at 80 degC; guess: flow past the clutch")
+    engage_drain_lpm_per_bar: float = _r(0.35, 0.0, 10.0, "at 80 degC; guess: cooler / sump leak")
     disengage_drain_lpm_per_bar: float = _r(0.1, 0.0, 10.0, "at 80 degC; guess: sump leak")
     # --- oil ------------------------------------------------------------------------------------
     oil_temp_degC: float = _r(80.0, -30.0, 150.0, "sump temperature; 80 degC is the reference")
@@ -303,6 +305,8 @@ class _Consts:
         self.f0 = p.cv_spring_preload_N
         self.overlap = p.cv_overlap_mm * 1e-3
         self.width = p.cv_port_width_mm * 1e-3
+        self.underlap = p.cv_exhaust_underlap_mm * 1e-3
+        self.width_ex = p.cv_exhaust_width_mm * 1e-3
         self.stroke = p.cv_stroke_mm * 1e-3
         self.mass = p.cv_spool_mass_g * 1e-3
         self.c_dash = p.cv_dashpot_N_s_per_m * mu_ratio
@@ -383,21 +387,27 @@ def actuator_rhs(t_s: float, x: np.ndarray, duty_pct: float, p: ActuatorParams) 
     vs = v_mm * 1e-3
     dpm = (q_mod - q_sin) / c.c_mod
     dps = (q_sin - q_sex - c.a_sig * vs) / c.c_sol
-    # control valve metering
+    # control valve metering: feed edges overlapped, exhaust edges underlapped
     op = xs - c.overlap
     op = op if op > 0.0 else 0.0
     on = -xs - c.overlap
     on = on if on > 0.0 else 0.0
+    xe = c.underlap - xs  # engage exhaust opening
+    xe = xe if xe > 0.0 else 0.0
+    xd = c.underlap + xs  # disengage exhaust opening
+    xd = xd if xd > 0.0 else 0.0
     kw = k * c.width
+    kx = k * c.width_ex
     q_ef = kw * op * _sqrtr(c.p_line - pe, t2)
-    q_dx = kw * op * _sqrtr(pd, t2)
     q_df = kw * on * _sqrtr(c.p_line - pd, t2)
-    q_ex = kw * on * _sqrtr(pe, t2)
+    q_ex = kx * xe * _sqrtr(pe, t2)
+    q_dx = kx * xd * _sqrtr(pd, t2)
     q_conv = c.g_conv * (pe - pd)
     dpe = (q_ef - q_ex - q_conv - c.g_eng * pe) / c.c_eng
     dpd = (q_df - q_dx + q_conv - c.g_dis * pd) / c.c_dis
-    # spool forces
-    f_flow = c.k_ff * c.width * (on * (abs(c.p_line - pd) + abs(pe)) - op * (abs(c.p_line - pe) + abs(pd)))
+    # spool forces; steady flow forces close each open edge
+    f_flow = c.k_ff * (c.width * (on * abs(c.p_line - pd) - op * abs(c.p_line - pe))
+                       + c.width_ex * (xe * abs(pe) - xd * abs(pd)))
     if xs > c.stroke:
         f_stop = -c.k_stop * (xs - c.stroke)
     elif xs < -c.stroke:
@@ -472,6 +482,7 @@ class ActuatorStepper:
         ripple = c.ripple
         p_line = c.p_line
         kw = k * c.width
+        kx = k * c.width_ex
         a_in_k = k * c.a_in
         a_ex_k = k * c.a_ex
         mass = c.mass
@@ -528,7 +539,12 @@ class ActuatorStepper:
             op = op if op > 0.0 else 0.0
             on = -xs - c.overlap
             on = on if on > 0.0 else 0.0
-            f_flow = c.k_ff * c.width * (on * (abs(p_line - pd) + abs(pe)) - op * (abs(p_line - pe) + abs(pd)))
+            xe = c.underlap - xs
+            xe = xe if xe > 0.0 else 0.0
+            xd = c.underlap + xs
+            xd = xd if xd > 0.0 else 0.0
+            f_flow = c.k_ff * (c.width * (on * abs(p_line - pd) - op * abs(p_line - pe))
+                               + c.width_ex * (xe * abs(pe) - xd * abs(pd)))
             f_const = c.a_sig * ps * 1e5 - c.f0 - c.a_fb * (pe - pd) * 1e5 + f_flow
             k_eff = c.k_spring
             if xs > c.stroke:
@@ -555,13 +571,17 @@ class ActuatorStepper:
             op = op if op > 0.0 else 0.0
             on = -xs - c.overlap
             on = on if on > 0.0 else 0.0
+            xe = c.underlap - xs
+            xe = xe if xe > 0.0 else 0.0
+            xd = c.underlap + xs
+            xd = xd if xd > 0.0 else 0.0
             de = p_line - pe
-            f = (kw * (op * _sqrtr(de, t2) - on * _sqrtr(pe, t2)) - c.g_conv * (pe - pd) - c.g_eng * pe)
-            fp = -kw * (op * _dsqrtr(de, t2) + on * _dsqrtr(pe, t2)) - c.g_conv - c.g_eng
+            f = kw * op * _sqrtr(de, t2) - kx * xe * _sqrtr(pe, t2) - c.g_conv * (pe - pd) - c.g_eng * pe
+            fp = -kw * op * _dsqrtr(de, t2) - kx * xe * _dsqrtr(pe, t2) - c.g_conv - c.g_eng
             pe += h * f / (c.c_eng - h * fp)
             dd = p_line - pd
-            f = (kw * (on * _sqrtr(dd, t2) - op * _sqrtr(pd, t2)) + c.g_conv * (pe - pd) - c.g_dis * pd)
-            fp = -kw * (on * _dsqrtr(dd, t2) + op * _dsqrtr(pd, t2)) - c.g_conv - c.g_dis
+            f = kw * on * _sqrtr(dd, t2) - kx * xd * _sqrtr(pd, t2) + c.g_conv * (pe - pd) - c.g_dis * pd
+            fp = -kw * on * _dsqrtr(dd, t2) - kx * xd * _dsqrtr(pd, t2) - c.g_conv - c.g_dis
             pd += h * f / (c.c_dis - h * fp)
         self.x[:] = (i_a, a, pm, ps, xs * 1e3, vs * 1e3, z * 1e6, pe, pd)
         self.t_s = t_s + self.dt_s

@@ -1,8 +1,11 @@
 """Torque-converter clutch (lock-up clutch) friction torque and its stick/slip logic.
 
-T_c = c y + k_c max(P_c, 0) sgn(y) while slipping (y = w_e - w_t in rad/s, T_c in N m, positive T_c
+T_c = c_eff y + k_c max(P_c, 0) sgn(y) while slipping (y = w_e - w_t in rad/s, T_c in N m, positive T_c
 brakes the engine and drives the turbine, i.e. it opposes positive slip). k_c = (2/3) pi mu N_f (R_o^3 - R_i^3)
-converts bar to N m. Negative P_c (disengage side higher) opens the clutch: no friction capacity.
+converts bar to N m. Negative P_c (disengage side higher) opens the clutch: no friction capacity. The viscous term c y is
+the *applied* clutch's equivalent damping (paper Eq. 1, slip-control region): it fades in over the first
+``damping_fade_bar`` of pressure, c_eff = c min(max(P_c, 0) / fade, 1), so an open clutch transmits nothing
+and the converter alone carries the torque (stall, launch).
 """
 from __future__ import annotations
 
@@ -20,6 +23,7 @@ class ClutchParams:
     friction_surfaces: int = field(default=1, metadata={"min": 1, "max": 8})
     damping_nms_per_rad: float = field(default=1.0, metadata={"min": 0.0, "max": 10.0})  # 0.5-2, guess
     static_friction_ratio: float = field(default=1.0, metadata={"min": 1.0, "max": 1.5})  # stiction/kinetic
+    damping_fade_bar: float = field(default=0.2, metadata={"min": 1e-3, "max": 2.0})  # guess
 
 
 def clutch_gain_nm_per_bar(p: ClutchParams) -> float:
@@ -33,8 +37,15 @@ def clutch_capacity_nm(k_c_nm_per_bar: float, pressure_bar: float) -> float:
     return k_c_nm_per_bar * pressure_bar if pressure_bar > 0.0 else 0.0
 
 
+def effective_damping_nms_per_rad(p: ClutchParams, pressure_bar: float) -> float:
+    """c_eff = c min(max(P_c, 0) / fade, 1) in N m s/rad: the damping of the applied clutch."""
+    if pressure_bar <= 0.0:
+        return 0.0
+    return p.damping_nms_per_rad * min(pressure_bar / p.damping_fade_bar, 1.0)
+
+
 def slipping_torque_nm(p: ClutchParams, k_c_nm_per_bar: float, slip_radps: float, pressure_bar: float) -> float:
     """T_c while slipping; sgn(0) = 0 (the lock logic decides what happens at zero slip)."""
     capacity = clutch_capacity_nm(k_c_nm_per_bar, pressure_bar)
     sign = 1.0 if slip_radps > 0.0 else (-1.0 if slip_radps < 0.0 else 0.0)
-    return p.damping_nms_per_rad * slip_radps + capacity * sign
+    return effective_damping_nms_per_rad(p, pressure_bar) * slip_radps + capacity * sign

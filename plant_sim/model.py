@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import actuator as act
-from .clutch import ClutchParams, clutch_capacity_nm, clutch_gain_nm_per_bar
+from .clutch import ClutchParams, clutch_capacity_nm, clutch_gain_nm_per_bar, effective_damping_nms_per_rad, \
+    slipping_torque_nm
 from .driveline import (GearboxParams, VehicleParams, overall_ratio, road_load_at_wheel_nm,
                         turbine_speed_from_vehicle_radps, vehicle_inertia_at_turbine_kgm2)
 from .engine import Engine, EngineParams
@@ -69,9 +70,7 @@ def plant_rhs(t_s: float, x: np.ndarray, u: PlantInputs, p: PlantParams, parts: 
     xa = x[3:]
     p_c = act.actuator_output_bar(xa, p.actuator)
     t_p, t_t = parts.converter.torques(w_e, w_t)
-    slip = w_e - w_t
-    sign = 1.0 if slip > 0 else (-1.0 if slip < 0 else 0.0)
-    t_c = p.clutch.damping_nms_per_rad * slip + clutch_capacity_nm(parts.k_c, p_c) * sign
+    t_c = slipping_torque_nm(p.clutch, parts.k_c, w_e - w_t, p_c)
     speed_mps = w_t / parts.ratio * p.vehicle.tire_radius_m
     t_l = road_load_at_wheel_nm(p.vehicle, speed_mps, u.grade_pct)
     request = parts.engine.torque_request_nm(u.throttle_pct, w_e)
@@ -135,10 +134,10 @@ class Plant:
         self.inputs.gear = gear
 
     # -- one fixed step ---------------------------------------------------------------------------
-    def _slip_derivs(self, w_e, w_t, t_e, request, t_l_turbine, cap):
+    def _slip_derivs(self, w_e, w_t, t_e, request, t_l_turbine, cap, damping):
         t_p, t_t = self.parts.converter.torques(w_e, w_t)
         slip = w_e - w_t
-        t_c = self.params.clutch.damping_nms_per_rad * slip + (cap if slip > 0 else (-cap if slip < 0 else 0.0))
+        t_c = damping * slip + (cap if slip > 0 else (-cap if slip < 0 else 0.0))
         tau = self.params.engine.torque_lag_s
         return ((t_e - t_p - t_c) / self.parts.i_e, (t_t + t_c - t_l_turbine) / self.parts.i_v,
                 (request - t_e) / tau)
@@ -157,6 +156,7 @@ class Plant:
         u = self.inputs
         self.pressure_bar = p_c = self.actuator.step(self.t_s, u.duty_pct)
         cap = clutch_capacity_nm(self.parts.k_c, p_c)
+        damping = effective_damping_nms_per_rad(p.clutch, p_c)
         w_e, w_t, t_e = self.w_e, self.w_t, self.t_e
         speed_mps = w_t / self.parts.ratio * p.vehicle.tire_radius_m
         t_l_turbine = road_load_at_wheel_nm(p.vehicle, speed_mps, u.grade_pct) / self.parts.ratio
@@ -179,10 +179,10 @@ class Plant:
                 return
             self.locked = False  # break-away: slip in the direction of the torque the clutch could not hold
         d = self._slip_derivs
-        k1 = d(w_e, w_t, t_e, request, t_l_turbine, cap)
-        k2 = d(w_e + 0.5 * h * k1[0], w_t + 0.5 * h * k1[1], t_e + 0.5 * h * k1[2], request, t_l_turbine, cap)
-        k3 = d(w_e + 0.5 * h * k2[0], w_t + 0.5 * h * k2[1], t_e + 0.5 * h * k2[2], request, t_l_turbine, cap)
-        k4 = d(w_e + h * k3[0], w_t + h * k3[1], t_e + h * k3[2], request, t_l_turbine, cap)
+        k1 = d(w_e, w_t, t_e, request, t_l_turbine, cap, damping)
+        k2 = d(w_e + 0.5 * h * k1[0], w_t + 0.5 * h * k1[1], t_e + 0.5 * h * k1[2], request, t_l_turbine, cap, damping)
+        k3 = d(w_e + 0.5 * h * k2[0], w_t + 0.5 * h * k2[1], t_e + 0.5 * h * k2[2], request, t_l_turbine, cap, damping)
+        k4 = d(w_e + h * k3[0], w_t + h * k3[1], t_e + h * k3[2], request, t_l_turbine, cap, damping)
         new_w_e = w_e + h / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
         new_w_t = w_t + h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
         self.t_e = t_e + h / 6.0 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])

@@ -191,8 +191,10 @@ class TcuNode:
             duty = schedule[min(self.k, len(schedule) - 1)]
         else:
             self.mode = MODE_SLIP_CONTROL
-            ff = self.drivetrain.feedforward_pressure_bar(w_e, w_t, inputs.engine_torque_est_nm, speed_mps,
-                                                          inputs.gear)
+            # feedforward at the *target* slip: computing it at the measured slip would cancel the
+            # converter's natural slip damping (more slip -> more impeller torque) and destabilise the loop
+            ff = self.drivetrain.feedforward_pressure_bar(w_t + target * RADPS_PER_RPM, w_t,
+                                                          inputs.engine_torque_est_nm, speed_mps, inputs.gear)
             demand = self.controller.step(target, inputs.slip_rpm, ff, p.cycle_s)
             duty = self.inverse_map.duty_pct(demand)
         duty = min(max(duty, p.duty_min_pct), p.duty_max_pct)

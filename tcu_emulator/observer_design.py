@@ -42,9 +42,17 @@ Guaranteed bounds (``V = e^T P e``, ``e = x - x^``, ``Q = blockdiag(2 p11 (alpha
   is ``<= max_z (2 p11 rho z - 2 eta z^2/eps) = p11 rho eps / (2 m)``; so ``V -> <= p11 rho eps / (2 m mu)``.
 
 From a level ``V`` the pressure error is ``|e2| <= sqrt(V (P^-1)_22)`` and the slip error
-``|e1| <= sqrt(V / p11)``. These assume an exact actuator model and ``|W| <= rho``: a slowly varying
-torque error is then still a pressure-offset-like disturbance in the slip row; what the bounds say is
-that its effect on the pressure states stays below the stated level.
+``|e1| <= sqrt(V / p11)``. Tighter, for the linear Luenberger observer: ``|e2| <= rho * int |h(t)| dt``
+with ``h`` the impulse response of ``A - LC`` from the slip row to e2 (exact worst case; the same
+number for the boundary-layer system holds for the robust observer while ``|e1| <= eps``).
+Reference design (tests): rho 300 rad/s^2; Lyapunov bounds 5.25 bar (Luenberger, very conservative)
+and 0.30 bar (robust); peak-to-peak 0.76 bar (Luenberger) and 0.047 bar (robust, in the layer).
+
+All of these assume an exact actuator model and ``|W| <= rho``. They say nothing about actuator-model
+error: inside the layer the robust observer's high slip-row gain keeps e1 ~ 0, so it corrects the
+pressure states hardly at all and behaves like the pure predictor, while the Luenberger observer
+corrects actuator-model error but lets W into the pressure estimate (DESIGN.md's trade-off; measured
+in tests/test_observer.py::test_actuator_model_error_tradeoff).
 
 ``design_observer`` needs scipy (imported inside the function); everything else here is numpy only, so
 the real-time TCU can ``ObserverDesign.from_dict`` a stored design without importing scipy.
@@ -54,8 +62,9 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -101,9 +110,14 @@ def clutch_gain_nm_per_bar(
     friction_coefficient: float, outer_radius_m: float, inner_radius_m: float, n_faces: int = 1
 ) -> float:
     """Clutch torque per pressure k_c = (2/3) pi mu N_f (R_o^3 - R_i^3) [N m/bar] (DESIGN.md section 2)."""
-    return (2.0 / 3.0) * math.pi * friction_coefficient * n_faces * (
-        outer_radius_m**3 - inner_radius_m**3
-    ) * PA_PER_BAR
+    return (
+        (2.0 / 3.0)
+        * math.pi
+        * friction_coefficient
+        * n_faces
+        * (outer_radius_m**3 - inner_radius_m**3)
+        * PA_PER_BAR
+    )
 
 
 @dataclass(frozen=True)
@@ -188,7 +202,9 @@ class UncertaintyRanges:
             if _finite(f"uncertainty.{name}", getattr(self, name)) < 0.0:
                 raise ObserverDesignError(f"uncertainty.{name} must be >= 0, got {getattr(self, name)}")
         _range("uncertainty.slip_min_radps..slip_max_radps", (self.slip_min_radps, self.slip_max_radps))
-        _range("uncertainty.pressure_min_bar..pressure_max_bar", (self.pressure_min_bar, self.pressure_max_bar))
+        _range(
+            "uncertainty.pressure_min_bar..pressure_max_bar", (self.pressure_min_bar, self.pressure_max_bar)
+        )
         if self.slip_min_radps < 0.0:
             raise ObserverDesignError(
                 f"uncertainty.slip_min_radps must be >= 0 (model branch y >= 0), got {self.slip_min_radps}"
@@ -454,7 +470,9 @@ class ObserverDesign:
             "alpha_per_s": self.alpha_per_s,
             "beta_radps2_per_bar": self.beta_radps2_per_bar,
             "eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues],
-            "eigenvalues_boundary_layer": [[float(e.real), float(e.imag)] for e in self.eigenvalues_boundary_layer],
+            "eigenvalues_boundary_layer": [
+                [float(e.real), float(e.imag)] for e in self.eigenvalues_boundary_layer
+            ],
             "decay_rate_per_s": self.decay_rate_per_s,
             "switching_gain_radps2": self.switching_gain_radps2,
             "boundary_layer_gain_per_s": self.boundary_layer_gain_per_s,
@@ -556,21 +574,24 @@ def check_residuals(design: ObserverDesign) -> dict[str, float]:
     lyap = float(np.linalg.norm(a22.T @ p22 + p22 @ a22 + q22) / np.linalg.norm(q22))
     l2_expected = design.p11 * np.linalg.solve(p22, np.array([-design.beta_radps2_per_bar, 0.0]))
     l2 = np.array(design.gain_l[1:])
-    gain = float(np.linalg.norm(l2 - l2_expected) / max(np.linalg.norm(l2_expected), 1e-300))
+    gain = float(np.linalg.norm(l2 - l2_expected)) / max(float(np.linalg.norm(l2_expected)), 1e-300)
     m = -design.q_matrix
     cross = float(np.linalg.norm(m[0, 1:]) / np.linalg.norm(m))
     return {"lyapunov": lyap, "gain": gain, "cross_term": cross}
 
 
+def _check_hurwitz_a22(act: ActuatorTF) -> None:
+    ev = np.linalg.eigvals(np.array([[-act.a1, 1.0], [-act.a2, 0.0]]))
+    if not np.all(ev.real < 0.0):
+        raise ObserverDesignError(
+            f"actuator A22 is not Hurwitz (a1={act.a1}, a2={act.a2}, eigenvalues {np.round(ev, 6).tolist()})"
+        )
+
+
 def verify_design(design: ObserverDesign) -> None:
     """Run every design check; raise ObserverDesignError (one line) on the first failure. numpy only."""
     act, mech = design.actuator, design.mech
-    a22 = np.array([[-act.a1, 1.0], [-act.a2, 0.0]])
-    ev22 = np.linalg.eigvals(a22)
-    if not np.all(ev22.real < 0.0):
-        raise ObserverDesignError(
-            f"actuator A22 is not Hurwitz (a1={act.a1}, a2={act.a2}, eigenvalues {np.round(ev22, 6).tolist()})"
-        )
+    _check_hurwitz_a22(act)
     arrays = {
         "q22": np.array(design.q22, dtype=float),
         "p22": np.array(design.p22, dtype=float),
@@ -598,15 +619,23 @@ def verify_design(design: ObserverDesign) -> None:
         )
     res = check_residuals(design)
     if res["lyapunov"] > _REL_TOL:
-        raise ObserverDesignError(f"Lyapunov residual {res['lyapunov']:.3e} exceeds {_REL_TOL:g} (P22 does not solve it)")
+        raise ObserverDesignError(
+            f"Lyapunov residual {res['lyapunov']:.3e} exceeds {_REL_TOL:g} (P22 does not solve it)"
+        )
     if res["gain"] > _REL_TOL:
-        raise ObserverDesignError(f"[l2, l3] differ from p11 P22^-1 [-beta, 0] by {res['gain']:.3e} (relative)")
+        raise ObserverDesignError(
+            f"[l2, l3] differ from p11 P22^-1 [-beta, 0] by {res['gain']:.3e} (relative)"
+        )
     if res["cross_term"] > _REL_TOL:
-        raise ObserverDesignError(f"cross terms of (A-LC)^T P + P (A-LC) do not cancel: {res['cross_term']:.3e}")
+        raise ObserverDesignError(
+            f"cross terms of (A-LC)^T P + P (A-LC) do not cancel: {res['cross_term']:.3e}"
+        )
     q = design.q_matrix
     qmin = float(np.linalg.eigvalsh(0.5 * (q + q.T)).min())
     if qmin <= 0.0:
-        raise ObserverDesignError(f"(A-LC)^T P + P (A-LC) is not negative definite (max eigenvalue {-qmin:.3e})")
+        raise ObserverDesignError(
+            f"(A-LC)^T P + P (A-LC) is not negative definite (max eigenvalue {-qmin:.3e})"
+        )
     ev = np.linalg.eigvals(design.a_observer)
     if not np.all(ev.real < 0.0):
         raise ObserverDesignError(f"A - LC is not Hurwitz (eigenvalues {np.round(ev, 6).tolist()})")
@@ -622,20 +651,17 @@ def design_observer(
     from scipy.linalg import solve_continuous_lyapunov  # design time only: keep scipy out of the TCU
 
     options = options or ObserverOptions()
+    _check_hurwitz_a22(actuator)
     a22 = np.array([[-actuator.a1, 1.0], [-actuator.a2, 0.0]])
-    ev22 = np.linalg.eigvals(a22)
-    if not np.all(ev22.real < 0.0):
-        raise ObserverDesignError(
-            f"actuator A22 is not Hurwitz (a1={actuator.a1}, a2={actuator.a2}, "
-            f"eigenvalues {np.round(ev22, 6).tolist()})"
-        )
     for name, (lo, hi), nom in (
         ("damping_nms_per_rad", uncertainty.damping_nms_per_rad, mech.damping_nms_per_rad),
         ("clutch_gain_nm_per_bar", uncertainty.clutch_gain_nm_per_bar, mech.clutch_gain_nm_per_bar),
         ("inertia_vehicle_kgm2", uncertainty.inertia_vehicle_kgm2, mech.inertia_vehicle_kgm2),
     ):
         if not lo <= nom <= hi:
-            raise ObserverDesignError(f"nominal {name} = {nom} lies outside its uncertainty range ({lo}, {hi})")
+            raise ObserverDesignError(
+                f"nominal {name} = {nom} lies outside its uncertainty range ({lo}, {hi})"
+            )
 
     alpha, beta = mech.alpha_per_s, mech.beta_radps2_per_bar
     l1 = float(options.l1_per_s)

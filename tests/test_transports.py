@@ -1,7 +1,6 @@
 """The same nodes over other transports: two OS processes over python-can-remote; SocketCAN vcan0."""
 import json
 import os
-import shutil
 import subprocess
 import sys
 
@@ -43,9 +42,9 @@ def test_two_processes_over_python_can_remote(tmp_path):
 
 
 @pytest.mark.socketcan
-@pytest.mark.skipif(not SOCKETCAN_OK, reason=f"SocketCAN unavailable: {SOCKETCAN_WHY}")
-@pytest.mark.skipif(not os.path.exists("/sys/class/net/vcan0"), reason="no vcan0 interface "
-                    "(create it: modprobe vcan; ip link add dev vcan0 type vcan; ip link set up vcan0)")
+@pytest.mark.skipif(not (SOCKETCAN_OK and os.path.exists("/sys/class/net/vcan0")),
+                    reason=f"SocketCAN unavailable: {SOCKETCAN_WHY}" if not SOCKETCAN_OK else
+                    "no vcan0 (modprobe vcan; ip link add dev vcan0 type vcan; ip link set up vcan0)")
 def test_two_processes_over_vcan0(tmp_path):
     out = tmp_path / "run"
     proc = _hil("run", "--bus", "vcan0", "--duration", "3", "--out", str(out))

@@ -1,10 +1,11 @@
-# Default bench scenario: 4th gear at 60 km/h, part throttle, TCC slip control with target steps.
+# Default bench scenario: 3rd gear at 60 km/h on a 2.5 % grade, 35 % throttle (speed roughly held),
+# TCC slip control with target steps. The clutch carries most of the ~45 N m engine torque (P_c ~ 1 bar).
 name: slip-steps
-description: 4th gear, 60 km/h, 25 % throttle; target slip 80 -> 40 -> 120 -> 60 rpm
+description: 3rd gear, 60 km/h, 2.5 % grade, 35 % throttle; target slip 80 -> 40 -> 120 -> 60 rpm
 duration_s: 30
-gear: 4
+gear: 3
 initial_speed_kph: 60
 initial_slip_rpm: 80
-throttle_pct: 25
-grade_pct: 0
+throttle_pct: 35
+grade_pct: 2.5
 target_slip_rpm: [[0, 80], [8, 80], [8.01, 40], [16, 40], [16.01, 120], [23, 120], [23.01, 60]]

@@ -1,0 +1,70 @@
+"""From the identified actuator model and the configured ranges to the TCU's observers (DESIGN.md §4).
+
+The design runs once, before the 100 Hz loop (it imports scipy); the runtime observer does not.
+Inertia range: the vehicle inertia at the turbine scales with vehicle mass, so the passenger-mass range
+maps to ``I_v,nom * (m_nom + m_pass) / m_nom`` (the wheels' and turbine's share is small and ignored
+for the range only). Clutch gain range: ``k_c,nom * mu / mu_nom``.
+"""
+from __future__ import annotations
+
+import math
+
+import yaml
+
+from tcu_emulator.observer import RobustObserver
+from tcu_emulator.observer_design import (ActuatorTF, MechanicalNominal, ObserverDesign, ObserverOptions,
+                                          UncertaintyRanges, design_observer)
+
+from .config import BenchConfig, ConfigError
+
+RADPS_PER_RPM = 2.0 * math.pi / 60.0
+
+
+def design_for_gear(cfg: BenchConfig, model, gear: int) -> ObserverDesign:
+    oc = cfg.observer
+    cal = cfg.calibration
+    b1, b2, a1, a2, d = model.continuous(oc.model)
+    i_v = cal.vehicle_inertia_by_gear_kgm2[gear - 1]
+    mech = MechanicalNominal(cal.engine_inertia_kgm2, i_v, cal.damping_nms_per_rad, cal.clutch_gain_nm_per_bar)
+    m_nom = oc.vehicle_mass_nominal_kg
+    mu_lo, mu_hi = oc.friction_coefficient_range
+    kc = cal.clutch_gain_nm_per_bar / oc.friction_coefficient_nominal
+    ranges = UncertaintyRanges(
+        damping_nms_per_rad=tuple(oc.damping_range_nms_per_rad),
+        clutch_gain_nm_per_bar=(kc * mu_lo, kc * mu_hi),
+        inertia_vehicle_kgm2=(i_v * (m_nom + oc.passenger_mass_range_kg[0]) / m_nom,
+                              i_v * (m_nom + oc.passenger_mass_range_kg[1]) / m_nom),
+        torque_error_max_nm=oc.torque_error_max_nm,
+        slip_max_radps=oc.slip_max_rpm * RADPS_PER_RPM,
+        pressure_max_bar=oc.pressure_max_bar,
+        vehicle_torque_max_nm=oc.vehicle_torque_max_nm)
+    options = ObserverOptions(l1_per_s=oc.l1_per_s, eps_radps=oc.eps_radps, eta_margin=oc.eta_margin)
+    return design_observer(ActuatorTF(b1, b2, a1, a2, d), mech, ranges, options)
+
+
+def design_all_gears(cfg: BenchConfig, model) -> dict[int, ObserverDesign]:
+    return {gear: design_for_gear(cfg, model, gear) for gear in range(1, len(cfg.calibration.vehicle_inertia_by_gear_kgm2) + 1)}
+
+
+def write_designs(path: str, designs: dict[int, ObserverDesign]) -> None:
+    with open(path, "w", encoding="utf-8") as fh:
+        yaml.safe_dump({"gears": {g: d.to_dict() for g, d in designs.items()}}, fh, sort_keys=False)
+
+
+def read_design(path: str, gear: int) -> ObserverDesign:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: observer design file not found") from None
+    try:
+        return ObserverDesign.from_dict(data["gears"][gear])
+    except (KeyError, TypeError):
+        raise ConfigError(f"{path}: gears.{gear}: no observer design for gear {gear}") from None
+
+
+def build_observers(cfg: BenchConfig, model, gear: int, design_file: str | None = None):
+    """(robust observer, Luenberger observer) for ``gear``; Luenberger is the same design with eta = 0."""
+    design = read_design(design_file, gear) if design_file else design_for_gear(cfg, model, gear)
+    dt = cfg.tcu.cycle_s
+    return RobustObserver(design, dt), RobustObserver(design, dt, eta_override=0.0)
