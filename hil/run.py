@@ -27,6 +27,7 @@ from .config import BenchConfig, BusConfig
 
 TCU_RESULT_FILE = "tcu.json"
 PLANT_RESULT_FILE = "plant.json"
+PLANT_READY_FILE = "plant.ready"
 
 
 def bus_label(cfg: BusConfig) -> str:
@@ -130,6 +131,9 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     codec = Codec.from_dbc()
     bus = open_bus(bus_cfg)
     node = build_plant_node(cfg, scenario, bus, codec)
+    if out_dir:
+        os.makedirs(out_dir, exist_ok=True)
+        open(os.path.join(out_dir, PLANT_READY_FILE), "w").close()  # tells 'hil run' the plant is on the bus
     clock = RealClock()
     node.stamp_offset_s = time.time() - clock.now()
     period = cfg.plant_node.period_s
@@ -228,9 +232,17 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
     write_designs(design_path, design_all_gears(cfg, load_tcu_actuator_model(cfg)))
     plant_log = open(os.path.join(out_dir, "plant.log"), "wb")
     tcu_log = open(os.path.join(out_dir, "tcu.log"), "wb")
+    ready = os.path.join(out_dir, PLANT_READY_FILE)
+    if os.path.exists(ready):
+        os.remove(ready)
     plant = subprocess.Popen(node_command("plant", bus_args, config_path, scenario_arg, duration_s + 30.0,
                                           out_dir), stdout=plant_log, stderr=subprocess.STDOUT)
     try:
+        deadline = time.monotonic() + 60.0
+        while not os.path.exists(ready):
+            if plant.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"plant process did not come up on the bus; see {out_dir}/plant.log")
+            time.sleep(0.05)
         tcu = subprocess.run(node_command("tcu", bus_args, config_path, scenario_arg, duration_s, out_dir)
                              + ["--observer-design", design_path],
                              stdout=tcu_log, stderr=subprocess.STDOUT, timeout=duration_s + 120.0)

@@ -26,23 +26,29 @@ Orifices are turbulent, ``Q = Cd A sqrt(2 dp / rho)``, with a laminar core below
 laminar and scale with the oil viscosity (``oil_temp_degC``; Walther/ASTM D341 fit through the 40 and
 100 degC viscosities), which is how temperature changes gain and time constants.
 
-Where the measured features come from (see ``plant_sim.actuator_check`` for the numbers):
+Where the measured features come from (numbers: ``plant_sim.actuator_check.characterise``):
 
-* zero output near 60 % duty: spring preload balances the solenoid pressure at 60 %;
-* dead band and the steep, nearly discontinuous passage through 0 bar: the 4-way spool overlap;
-* hysteresis around 60 %: Dahl (smooth, rate independent) Coulomb friction on the spool;
-* slope break near 75 %: the PWM off-time becomes shorter than drop-out delay + armature travel, so
-  the armature stops reaching the exhaust seat (partial strokes; a kink of the mean opening);
-* saturation near 90 %: the off-time becomes shorter than the drop-out delay: the armature stays on the
-  inlet seat, the solenoid pressure is the modulator pressure;
-* ~5 Hz, underdamped step response: the dashpot-damped spool (a lag) in the pressure-feedback loop
-  with the compliant converter chambers (an integrator).
+* 0 bar near 60 % duty: the control-valve spring preload balances the solenoid pressure at 60 %;
+* a dead band at 0 bar, then a steep, nearly discontinuous rise (about 61-65 % rising): the spool must
+  cross the overlap of the feed edges before either chamber is fed;
+* hysteresis of a few % duty around 60 %: Dahl friction on the spool (smooth, rate independent, holds
+  its force at rest); in duty it is widest where the solenoid pressure is flattest in duty, i.e. there;
+* slope break near 75 %: the regulating spool opens further as the chamber leak flow grows with the
+  pressure; at ~1.7 bar a caged inner spring takes load and the droop (slope) changes;
+* near-discontinuity and slope break at ~90 %: the PWM off-time (2 ms at 90 %, 50 Hz) falls below the
+  armature drop-out delay, the armature stays latched on the inlet seat and the solenoid pressure jumps
+  to the modulator pressure; above it the map is saturated (flat);
+* below ~20 % duty the on-time is shorter than the pull-in delay: the solenoid valve never opens;
+* ~5 Hz step response: the dashpot-damped spool (a lag) in the pressure feedback loop with the
+  compliant converter chambers (an integrator).
 
 With ``pwm_ripple=False`` (default) the solenoid valve is the PWM-period average of the switching
-model: the mean opening fractions versus duty are computed once per parameter set by simulating the
-coil and the rate-limited armature over periods of the carrier (``pwm_carrier_hz`` therefore shapes the
-map). With ``pwm_ripple=True`` the coil sees the on/off PWM and the armature moves in time, which gives
-the pressure ripple.
+model: the coil, the rate-limited latching armature and the solenoid chamber are simulated once per
+parameter set over carrier periods (``_pwm_tables``), giving the mean stroke versus duty and effective
+opening fractions that reproduce the switching model's mean solenoid pressure and flow (so
+``pwm_carrier_hz`` shapes the map).  With ``pwm_ripple=True`` the coil sees the on/off PWM and the
+armature moves in time, which gives the pressure ripple; its mean differs from the averaged model by
+about 0.1 bar (the spool is dithered across its metering edges).
 
 Units: pressures bar (gauge), spool position mm, time s, flows m^3/s inside.  No scipy here: this
 module runs in the real-time plant process.
@@ -57,6 +63,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = [
+    "IDX_DISENGAGE",
+    "IDX_ENGAGE",
+    "IDX_SOLENOID",
     "N_STATES",
     "STATE_NAMES",
     "ActuatorParams",
@@ -101,21 +110,21 @@ class ActuatorParams:
     supply_voltage_V: float = _r(12.0, 6.0, 18.0, "vehicle supply, low side driver")
     coil_resistance_ohm: float = _r(12.0, 2.0, 50.0, "guess: 1 A full-on coil current at 12 V")
     coil_inductance_mH: float = _r(30.0, 1.0, 300.0, "guess: L/R = 2.5 ms, typical PWM solenoid")
-    pull_in_current_A: float = _r(0.8, 0.05, 2.0, "guess: pull-in at the open gap (4 ms delay from 0 A)")
-    drop_out_current_A: float = _r(0.45, 0.02, 2.0, "guess: hold current at the closed gap, tuned so that the valve stays latched above 90 % duty (off-time < 2 ms)")
-    armature_travel_ms: float = _r(1.5, 0.2, 20.0, "guess: seat-to-seat travel; faster than the current rise, so release snaps")
+    pull_in_current_A: float = _r(0.8, 0.05, 2.0, "guess: open-gap pull-in; 4 ms delay, none below 20 %")
+    drop_out_current_A: float = _r(0.45, 0.02, 2.0, "guess, tuned: 2 ms drop-out delay = 90 % at 50 Hz")
+    armature_travel_ms: float = _r(1.5, 0.2, 20.0, "guess: faster than the current rise: release snaps")
     pwm_carrier_hz: float = _r(50.0, 10.0, 1000.0, "guess: 50 Hz carrier (older TCC solenoids: 30-60 Hz)")
     pwm_ripple: bool = False
     # --- 3-way solenoid valve (channel #9 -> #11 -> exhaust) ------------------------------------
     sol_inlet_area_mm2: float = _r(0.8, 0.05, 5.0, "guess: ~1.0 mm inlet seat")
-    sol_exhaust_area_mm2: float = _r(1.6, 0.05, 5.0, "guess, tuned so that p_s is ~linear in 60-90 % duty")
+    sol_exhaust_area_mm2: float = _r(1.6, 0.05, 5.0, "guess, tuned: p_s(60 %) ~1.1 bar, rising to 90 %")
     sol_inlet_overlap_frac: float = _r(0.15, 0.0, 0.45, "guess: stroke fraction before the inlet opens")
     sol_exhaust_overlap_frac: float = _r(0.15, 0.0, 0.45, "guess: stroke fraction before the exhaust opens")
     sol_volume_cm3: float = _r(2.0, 0.1, 50.0, "guess: line #11 plus spool end chamber")
-    sol_accumulator_mm3_per_bar: float = _r(20.0, 0.0, 1000.0, "guess: damper on #11, tuned for the ripple")
+    sol_accumulator_mm3_per_bar: float = _r(50.0, 0.0, 1000.0, "guess, tuned: ripple ~0.14 bar, pilot ~10 ms")
     # --- pressure modulator valve (#7 line -> #9) -----------------------------------------------
     line_pressure_bar: float = _r(10.0, 5.0, 25.0, "DESIGN.md: e.g. 10 bar line")
-    modulator_setpoint_bar: float = _r(4.15, 2.0, 8.0, "guess: no-flow setpoint, ~4.0 bar when flowing (paper)")
+    modulator_setpoint_bar: float = _r(4.15, 2.0, 8.0, "guess: no-flow setpoint, ~4.0 bar flowing (paper)")
     modulator_band_bar: float = _r(0.3, 0.02, 2.0, "guess: proportional band (spring rate / feedback area)")
     modulator_feed_area_mm2: float = _r(2.0, 0.1, 10.0, "guess: fully open metering edge")
     modulator_relief_area_mm2: float = _r(1.0, 0.05, 10.0, "guess: exhaust edge of the reducing valve")
@@ -123,27 +132,27 @@ class ActuatorParams:
     modulator_consumer_lpm_per_bar: float = _r(0.2, 0.0, 5.0, "guess: other consumers of #9 (laminar)")
     # --- pressure control valve (4-way spool) ---------------------------------------------------
     cv_signal_area_mm2: float = _r(78.5, 5.0, 500.0, "guess: 10 mm spool end under p_s")
-    cv_feedback_area_mm2: float = _r(52.0, 5.0, 500.0, "guess, tuned so that P_c(100 %) > 3.5 bar")
-    cv_spring_rate_N_per_mm: float = _r(5.0, 0.1, 100.0, "guess, tuned for the damping ratio")
-    cv_spring2_rate_N_per_mm: float = _r(15.0, 0.0, 500.0, "guess: caged inner spring, tuned for the 75 % break")
-    cv_spring2_free_mm: float = _r(0.35, 0.0, 5.0, "guess: free travel before the inner spring takes load")
-    cv_spring_preload_N: float = _r(6.0, 0.0, 200.0, "tuned so that P_c = 0 at 60 % duty")
-    cv_overlap_mm: float = _r(0.08, 0.0, 0.5, "guess: overlap of the feed edges (dead band at 60 %)")
-    cv_port_width_mm: float = _r(6.0, 0.1, 40.0, "guess: feed metering notch width")
+    cv_feedback_area_mm2: float = _r(40.0, 5.0, 500.0, "guess, tuned so that P_c > 3.5 bar above 91 %")
+    cv_spring_rate_N_per_mm: float = _r(5.0, 0.1, 100.0, "guess: outer return spring")
+    cv_spring2_rate_N_per_mm: float = _r(80.0, 0.0, 500.0, "guess: caged inner spring, sets the 75 % break")
+    cv_spring2_free_mm: float = _r(0.135, 0.0, 5.0, "guess, tuned: inner spring takes load at ~75 %")
+    cv_spring_preload_N: float = _r(8.85, 0.0, 200.0, "tuned so that P_c = 0 at 60 % duty")
+    cv_overlap_mm: float = _r(0.08, 0.0, 0.5, "guess: feed-edge overlap, the dead band at 60 %")
+    cv_port_width_mm: float = _r(9.0, 0.1, 40.0, "guess, tuned with the dashpot for f_n ~ 5 Hz")
     cv_exhaust_underlap_mm: float = _r(0.03, 0.0, 0.5, "guess: exhaust edges open at centre (both vented)")
     cv_exhaust_width_mm: float = _r(8.0, 0.1, 40.0, "guess: exhaust port width")
     cv_stroke_mm: float = _r(1.2, 0.2, 5.0, "guess: travel to the end stops")
     cv_spool_mass_g: float = _r(8.0, 0.5, 100.0, "guess: steel spool 10 mm x 20 mm")
     cv_dashpot_N_s_per_m: float = _r(270.0, 1.0, 1e5, "at 80 degC; guess, tuned so that f_n ~ 5 Hz")
-    cv_coulomb_friction_N: float = _r(1.0, 0.0, 20.0, "guess, tuned so that hysteresis is 2-4 % duty")
+    cv_coulomb_friction_N: float = _r(1.1, 0.0, 20.0, "guess, tuned: hysteresis ~2.7 % duty at 60 %")
     cv_presliding_um: float = _r(15.0, 0.5, 200.0, "guess: Dahl pre-sliding displacement z_max")
     cv_flow_force_coeff: float = _r(0.43, 0.0, 1.0, "2 Cd cos(69 deg) (Merritt 1967, jet at 69 deg)")
     cv_stop_stiffness_N_per_mm: float = _r(200.0, 1.0, 1e4, "guess: compliant end stop")
     discharge_coeff: float = _r(0.65, 0.3, 0.9, "sharp-edged orifice, textbook")
     laminar_transition_bar: float = _r(0.02, 1e-4, 1.0, "numerical: laminar core of the orifice law")
     # --- engage / disengage chambers (converter apply side / release side) ----------------------
-    engage_volume_cm3: float = _r(1000.0, 10.0, 5000.0, "guess: apply side incl. converter torus")
-    disengage_volume_cm3: float = _r(400.0, 10.0, 5000.0, "guess: release chamber piston-cover")
+    engage_volume_cm3: float = _r(800.0, 10.0, 5000.0, "guess: apply side incl. torus; tuned for f_n")
+    disengage_volume_cm3: float = _r(300.0, 10.0, 5000.0, "guess: release chamber piston-cover")
     chamber_bulk_modulus_bar: float = _r(1000.0, 50.0, 20000.0, "guess: aerated converter oil + housing")
     oil_bulk_modulus_bar: float = _r(12000.0, 1000.0, 20000.0, "ATF with little air, textbook ~1.2-1.5 GPa")
     converter_leak_lpm_per_bar: float = _r(0.15, 0.0, 10.0, "at 80 degC; guess: flow past the clutch")
@@ -197,15 +206,21 @@ def _open_fractions(a: float, ov_in: float, ov_ex: float) -> tuple[float, float]
 
 
 @functools.lru_cache(maxsize=16)
-def _pwm_tables(carrier_hz, v_supply, r_ohm, l_h, i_pull, i_drop, travel_s, ov_in, ov_ex):
-    """Period means of armature stroke and opening fractions versus duty (0..100 %, 401 points).
+def _pwm_tables(carrier_hz, v_supply, r_ohm, l_h, i_pull, i_drop, travel_s, ov_in, ov_ex,
+                k_in, k_ex, c_sol, p_mod_bar, t2):
+    """Averaged solenoid valve: period means versus duty from the switching model.
 
-    Simulates the coil (exact per sample) and the rate-limited latching armature over 6 carrier periods
-    for all duties at once and averages the last one.
+    Simulates, for 201 duties at once, the coil (exact per sample), the rate-limited latching armature
+    and the solenoid chamber (supply held at ``p_mod_bar``, spool still) over 8 carrier periods and
+    averages the last one.  Returns tuples: mean stroke versus duty (uniform 0..1), and the effective
+    inlet / exhaust opening fractions versus mean stroke (uniform 0..1).  "Effective" means: with the
+    chamber at its mean pressure, the orifices at these openings pass the true period-mean flows, so the
+    averaged model has the switching model's mean solenoid pressure and through-flow (the pressure
+    swings strongly within a 50 Hz period, so plain mean openings would be biased).
     """
-    duty = np.linspace(0.0, 100.0, 401)
+    duty = np.linspace(0.0, 100.0, 201)
     period = 1.0 / carrier_hz
-    n = 2000
+    n = 1000
     dt = period / n
     tau = l_h / r_ohm
     i_full = v_supply / r_ohm
@@ -213,33 +228,56 @@ def _pwm_tables(carrier_hz, v_supply, r_ohm, l_h, i_pull, i_drop, travel_s, ov_i
     on_s = duty / 100.0 * period
     i = np.zeros_like(duty)
     a = np.zeros_like(duty)
-    sum_a = np.zeros_like(duty)
-    sum_in = np.zeros_like(duty)
-    sum_ex = np.zeros_like(duty)
+    ps = np.zeros_like(duty)
+    acc = {key: np.zeros_like(duty) for key in ("a", "in", "ex", "ps", "qin", "qex")}
     rate = dt / travel_s
-    n_periods = 6
+    n_periods = 8
+
+    def sq(x):
+        return x / np.sqrt(np.sqrt(x * x + t2))
+
+    def dsq(x):
+        r = x * x + t2
+        return (1.0 - 0.5 * x * x / r) / np.sqrt(np.sqrt(r))
+
     for k in range(n_periods * n):
         t0 = (k % n) * dt
-        frac = np.clip((on_s - t0) / dt, 0.0, 1.0)  # on for the first `frac` of the sample
-        # exact: on for frac*dt then off for (1-frac)*dt
+        frac = np.clip((on_s - t0) / dt, 0.0, 1.0)  # switched on for the first `frac` of the sample
         i = i * e1 + i_full * (1.0 - np.exp(-frac * dt / tau)) * np.exp(-(1.0 - frac) * dt / tau)
         up = i > i_pull + (i_drop - i_pull) * a
         a = np.clip(a + np.where(up, rate, -rate), 0.0, 1.0)
+        f_in = np.clip((a - ov_in) / (1.0 - ov_in), 0.0, 1.0)
+        f_ex = np.clip((1.0 - ov_ex - a) / (1.0 - ov_ex), 0.0, 1.0)
+        q_in = k_in * f_in * sq(p_mod_bar - ps)
+        q_ex = k_ex * f_ex * sq(ps)
+        fp = -k_in * f_in * dsq(p_mod_bar - ps) - k_ex * f_ex * dsq(ps)
+        ps = ps + dt * (q_in - q_ex) / (c_sol - dt * fp)
         if k >= (n_periods - 1) * n:
-            sum_a += a
-            sum_in += np.clip((a - ov_in) / (1.0 - ov_in), 0.0, 1.0)
-            sum_ex += np.clip((1.0 - ov_ex - a) / (1.0 - ov_ex), 0.0, 1.0)
-    mean_a, mean_in, mean_ex = sum_a / n, sum_in / n, sum_ex / n
-    # inverse tables on a uniform grid of the mean stroke (mean stroke is monotone in duty)
+            acc["a"] += a
+            acc["in"] += f_in
+            acc["ex"] += f_ex
+            acc["ps"] += ps
+            acc["qin"] += q_in
+            acc["qex"] += q_ex
+    m = {key: v / n for key, v in acc.items()}
+    # effective openings: orifice law at the mean pressure reproduces the mean flows
+    s_in = k_in * sq(p_mod_bar - m["ps"])
+    s_ex = k_ex * sq(m["ps"])
+    q = 0.5 * (m["qin"] + m["qex"])  # equal at the periodic steady state
+    eff_in = np.where(s_in > 1e-9 * k_in, q / np.maximum(s_in, 1e-30), m["in"])
+    eff_ex = np.where(s_ex > 1e-9 * k_ex, q / np.maximum(s_ex, 1e-30), m["ex"])
+    eff_in = np.where(m["in"] < 1e-6, 0.0, np.where(m["ex"] < 1e-6, 1.0, eff_in))
+    eff_ex = np.where(m["ex"] < 1e-6, 0.0, np.where(m["in"] < 1e-6, 1.0, eff_ex))
+    # on a uniform grid of the mean stroke (monotone in duty)
     a_grid = np.linspace(0.0, 1.0, 401)
-    order = np.argsort(mean_a, kind="stable")
-    xa, keep = np.unique(mean_a[order], return_index=True)
+    xa, keep = np.unique(m["a"], return_index=True)
     if len(xa) < 2:
         raise ValueError("PWM solenoid never switches: check currents, travel and carrier")
-    in_of_a = np.interp(a_grid, xa, mean_in[order][keep])
-    ex_of_a = np.interp(a_grid, xa, mean_ex[order][keep])
-    return (tuple(mean_a.tolist()), tuple(in_of_a.tolist()), tuple(ex_of_a.tolist()),
-            tuple(mean_in.tolist()), tuple(mean_ex.tolist()))
+    in_of_a = np.interp(a_grid, xa, eff_in[keep])
+    ex_of_a = np.interp(a_grid, xa, eff_ex[keep])
+    a_of_duty = np.interp(np.linspace(0.0, 100.0, 401), duty, m["a"])
+    return (tuple(a_of_duty.tolist()), tuple(in_of_a.tolist()), tuple(ex_of_a.tolist()),
+            tuple(m["ps"].tolist()))
 
 
 def _lookup(table, u: float) -> float:
@@ -284,9 +322,6 @@ class _Consts:
         self.ov_ex = p.sol_exhaust_overlap_frac
         self.carrier_hz = p.pwm_carrier_hz
         self.ripple = bool(p.pwm_ripple)
-        tabs = _pwm_tables(p.pwm_carrier_hz, p.supply_voltage_V, p.coil_resistance_ohm, self.l_h,
-                           p.pull_in_current_A, p.drop_out_current_A, self.travel_s, self.ov_in, self.ov_ex)
-        self.tab_a_of_duty, self.tab_in_of_a, self.tab_ex_of_a, self.tab_in_of_duty, self.tab_ex_of_duty = tabs
         self.a_in = p.sol_inlet_area_mm2 * 1e-6
         self.a_ex = p.sol_exhaust_area_mm2 * 1e-6
         self.c_sol = p.sol_volume_cm3 * 1e-6 / p.oil_bulk_modulus_bar + p.sol_accumulator_mm3_per_bar * 1e-9
@@ -320,6 +355,13 @@ class _Consts:
         self.g_conv = p.converter_leak_lpm_per_bar * lpm / mu_ratio
         self.g_eng = p.engage_drain_lpm_per_bar * lpm / mu_ratio
         self.g_dis = p.disengage_drain_lpm_per_bar * lpm / mu_ratio
+        self.p_mod_nominal = p.modulator_setpoint_bar - 0.4 * p.modulator_band_bar
+        tabs = _pwm_tables(p.pwm_carrier_hz, p.supply_voltage_V, p.coil_resistance_ohm, self.l_h,
+                           p.pull_in_current_A, p.drop_out_current_A, self.travel_s, self.ov_in, self.ov_ex,
+                           self.korif * p.sol_inlet_area_mm2 * 1e-6,
+                           self.korif * p.sol_exhaust_area_mm2 * 1e-6,
+                           self.c_sol, self.p_mod_nominal, self.t2)
+        self.tab_a_of_duty, self.tab_in_of_a, self.tab_ex_of_a, self.tab_ps_switching = tabs
 
 
 @functools.lru_cache(maxsize=32)
@@ -351,18 +393,12 @@ def solenoid_pressure_bar(x: np.ndarray) -> float:
 
 
 # ----------------------------------------------------------------------------------------------
-# continuous-time model
+# continuous-time model (internal units: A, stroke, bar, m, m/s, m)
 
 
-def actuator_rhs(t_s: float, x: np.ndarray, duty_pct: float, p: ActuatorParams) -> np.ndarray:
-    """Time derivative of the actuator state (units of ``STATE_NAMES`` per second).
-
-    ``duty_pct`` is the commanded PWM duty, 0..100 % (clipped).  Pure function, usable by
-    ``scipy.integrate.solve_ivp(lambda t, x: actuator_rhs(t, x, duty, p), ...)``.
-    """
-    c = _consts(p)
-    i_a, a, pm, ps, x_mm, v_mm, z_um, pe, pd = (float(v) for v in x)
-    d = min(max(duty_pct, 0.0), 100.0)
+def _deriv(c: _Consts, t_s: float, d: float, i_a: float, a: float, pm: float, ps: float, xs: float,
+           vs: float, z: float, pe: float, pd: float) -> tuple[float, ...]:
+    """Derivatives in internal units (spool position m, velocity m/s, friction state m)."""
     t2 = c.t2
     k = c.korif
     # coil and armature
@@ -373,19 +409,18 @@ def actuator_rhs(t_s: float, x: np.ndarray, duty_pct: float, p: ActuatorParams) 
         f_in, f_ex = _open_fractions(min(max(a, 0.0), 1.0), c.ov_in, c.ov_ex)
     else:
         di = (c.v_supply * d * 0.01 - c.r_ohm * i_a) / c.l_h
-        d_coil = i_a * c.r_ohm / c.v_supply
-        da = (_lookup(c.tab_a_of_duty, d_coil) - a) / c.tau_arm
+        da = (_lookup(c.tab_a_of_duty, i_a / c.i_full) - a) / c.tau_arm
         f_in = _lookup(c.tab_in_of_a, a)
         f_ex = _lookup(c.tab_ex_of_a, a)
     # modulator valve (quasi-static reducing/relieving spool) and solenoid chamber
     s = (c.p_set - pm) / c.band
-    q_mod = k * (c.a_mfeed * min(max(s, 0.0), 1.0) * _sqrtr(c.p_line - pm, t2)
-                 - c.a_mrel * min(max(-s, 0.0), 1.0) * _sqrtr(pm, t2)) - c.g_cons * pm
+    if s > 0.0:
+        q_mod = k * c.a_mfeed * (s if s < 1.0 else 1.0) * _sqrtr(c.p_line - pm, t2)
+    else:
+        q_mod = -k * c.a_mrel * (-s if s > -1.0 else 1.0) * _sqrtr(pm, t2)
     q_sin = k * c.a_in * f_in * _sqrtr(pm - ps, t2)
     q_sex = k * c.a_ex * f_ex * _sqrtr(ps, t2)
-    xs = x_mm * 1e-3
-    vs = v_mm * 1e-3
-    dpm = (q_mod - q_sin) / c.c_mod
+    dpm = (q_mod - c.g_cons * pm - q_sin) / c.c_mod
     dps = (q_sin - q_sex - c.a_sig * vs) / c.c_sol
     # control valve metering: feed edges overlapped, exhaust edges underlapped
     op = xs - c.overlap
@@ -398,30 +433,37 @@ def actuator_rhs(t_s: float, x: np.ndarray, duty_pct: float, p: ActuatorParams) 
     xd = xd if xd > 0.0 else 0.0
     kw = k * c.width
     kx = k * c.width_ex
-    q_ef = kw * op * _sqrtr(c.p_line - pe, t2)
-    q_df = kw * on * _sqrtr(c.p_line - pd, t2)
-    q_ex = kx * xe * _sqrtr(pe, t2)
-    q_dx = kx * xd * _sqrtr(pd, t2)
+    dle = c.p_line - pe
+    dld = c.p_line - pd
     q_conv = c.g_conv * (pe - pd)
-    dpe = (q_ef - q_ex - q_conv - c.g_eng * pe) / c.c_eng
-    dpd = (q_df - q_dx + q_conv - c.g_dis * pd) / c.c_dis
-    # spool forces; steady flow forces close each open edge
-    f_flow = c.k_ff * (c.width * (on * abs(c.p_line - pd) - op * abs(c.p_line - pe))
-                       + c.width_ex * (xe * abs(pe) - xd * abs(pd)))
-    if xs > c.stroke:
-        f_stop = -c.k_stop * (xs - c.stroke)
-    elif xs < -c.stroke:
-        f_stop = -c.k_stop * (xs + c.stroke)
-    else:
-        f_stop = 0.0
-    if xs > c.x_spring2:
-        f_stop -= c.k_spring2 * (xs - c.x_spring2)
-    z = z_um * 1e-6
+    dpe = (kw * op * _sqrtr(dle, t2) - kx * xe * _sqrtr(pe, t2) - q_conv - c.g_eng * pe) / c.c_eng
+    dpd = (kw * on * _sqrtr(dld, t2) - kx * xd * _sqrtr(pd, t2) + q_conv - c.g_dis * pd) / c.c_dis
+    # spool forces: signal, preload + springs, feedback, dashpot, Dahl friction, flow forces, stops
+    f_flow = c.k_ff * (c.width * (on * abs(dld) - op * abs(dle)) + c.width_ex * (xe * abs(pe) - xd * abs(pd)))
     force = (c.a_sig * ps * 1e5 - c.f0 - c.k_spring * xs - c.a_fb * (pe - pd) * 1e5 - c.c_dash * vs
-             - c.sigma0 * z + f_flow + f_stop)
-    dv = force / c.mass
+             - c.sigma0 * z + f_flow)
+    if xs > c.x_spring2:
+        force -= c.k_spring2 * (xs - c.x_spring2)
+    if xs > c.stroke:
+        force -= c.k_stop * (xs - c.stroke)
+    elif xs < -c.stroke:
+        force -= c.k_stop * (xs + c.stroke)
     dz = vs - abs(vs) * z / c.z_max
-    return np.array([di, da, dpm, dps, v_mm, dv * 1e3, dz * 1e6, dpe, dpd])
+    return (di, da, dpm, dps, vs, force / c.mass, dz, dpe, dpd)
+
+
+def actuator_rhs(t_s: float, x: np.ndarray, duty_pct: float, p: ActuatorParams) -> np.ndarray:
+    """Time derivative of the actuator state (units of ``STATE_NAMES`` per second).
+
+    ``duty_pct`` is the commanded PWM duty, 0..100 % (clipped).  Pure function, usable by
+    ``scipy.integrate.solve_ivp(lambda t, x: actuator_rhs(t, x, duty, p), ...)``.  With
+    ``p.pwm_ripple`` the right-hand side switches with the PWM (discontinuous in t).
+    """
+    c = _consts(p)
+    i_a, a, pm, ps, x_mm, v_mm, z_um, pe, pd = (float(v) for v in x)
+    d = min(max(float(duty_pct), 0.0), 100.0)
+    r = _deriv(c, t_s, d, i_a, a, pm, ps, x_mm * 1e-3, v_mm * 1e-3, z_um * 1e-6, pe, pd)
+    return np.array([r[0], r[1], r[2], r[3], r[4] * 1e3, r[5] * 1e3, r[6] * 1e6, r[7], r[8]])
 
 
 def actuator_output_bar(x: np.ndarray, p: ActuatorParams) -> float:
@@ -432,16 +474,21 @@ def actuator_output_bar(x: np.ndarray, p: ActuatorParams) -> float:
 # ----------------------------------------------------------------------------------------------
 # fixed-step integrator
 
+_GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
+
 
 class ActuatorStepper:
-    """Fixed-step integrator for the plant loop (``dt_s`` = 1 ms nominal).
+    """Fixed-step integrator for the plant loop (``dt_s`` = 1 ms nominal), duty held over a step.
 
-    Each step is split into ``n_sub`` sub-steps of a semi-implicit Euler scheme: the coil and the
-    averaged armature are advanced exactly (linear, first order), each pressure is advanced linearly
-    implicitly in its own flow derivative (the modulator and solenoid chambers are very stiff), and the
-    spool (position, velocity, Dahl friction state) is one linearly implicit block in the spring,
-    dashpot, end stop and friction stiffness.  Equilibria of ``actuator_rhs`` are fixed points.
-    The duty is held constant over a step (zero-order hold).
+    Averaged model (``pwm_ripple=False``): ``n_sub`` sub-steps (default 4 per ms) of the two-stage
+    Rosenbrock-W method ROS2 (Verwer et al. 1999; 2nd order for any Jacobian approximation, L-stable).
+    Its W matrix holds the stiff parts: the diagonal of the Jacobian for coil, armature and the four
+    pressures (the modulator and solenoid chambers are very stiff) and the full 3x3 block of the spool
+    (spring + end stops, dashpot, Dahl friction stiffness).  Equilibria of ``actuator_rhs`` are fixed
+    points, and the stiff modes are damped, not ringing, so a constant duty gives a smooth output.
+
+    Switching model (``pwm_ripple=True``): ``n_sub`` (default 8 per ms) semi-implicit Euler sub-steps;
+    the coil is integrated exactly across the PWM switching instants.
     """
 
     def __init__(self, p: ActuatorParams, dt_s: float, x0: np.ndarray | None = None,
@@ -452,16 +499,13 @@ class ActuatorStepper:
         self.dt_s = float(dt_s)
         self._c = _consts(p)
         if n_sub is None:
-            n_sub = max(1, int(math.ceil(self.dt_s / 2.5e-4 - 1e-9)))
-        self.n_sub = n_sub
-        self._h = self.dt_s / n_sub
-        c = self._c
-        self._e_coil = math.exp(-self._h / c.tau_coil)
-        self._e_arm = math.exp(-self._h / c.tau_arm)
+            h_max = 1.25e-4 if p.pwm_ripple else 2.5e-4
+            n_sub = max(1, int(math.ceil(self.dt_s / h_max - 1e-9)))
+        self.n_sub = int(n_sub)
+        self._h = self.dt_s / self.n_sub
         self.x = np.array(x0, dtype=float) if x0 is not None else actuator_initial_state(p, duty_pct)
         if self.x.shape != (N_STATES,):
             raise ValueError(f"x0 must have {N_STATES} elements")
-        self.t_s = 0.0
 
     def reset(self, duty_pct: float) -> None:
         """Back to the settled state at ``duty_pct``."""
@@ -469,144 +513,205 @@ class ActuatorStepper:
 
     def step(self, t_s: float, duty_pct: float) -> float:
         """Advance ``self.x`` from ``t_s`` by ``dt_s`` at constant duty; return P_c [bar]."""
+        d = duty_pct if duty_pct > 0.0 else 0.0
+        d = d if d < 100.0 else 100.0
+        i_a, a, pm, ps, x_mm, v_mm, z_um, pe, pd = self.x.tolist()
+        y = (i_a, a, pm, ps, x_mm * 1e-3, v_mm * 1e-3, z_um * 1e-6, pe, pd)
+        if self._c.ripple:
+            y = self._substeps_switching(t_s, d, y)
+        else:
+            y = self._substeps_ros2(t_s, d, y)
+        i_a, a, pm, ps, xs, vs, z, pe, pd = y
+        self.x[:] = (i_a, a, pm, ps, xs * 1e3, vs * 1e3, z * 1e6, pe, pd)
+        return pe - pd
+
+    def _substeps_ros2(self, t_s: float, d: float, y: tuple) -> tuple:
+        c = self._c
+        h = self._h
+        g = _GAMMA_ROS2 * h
+        i_a, a, pm, ps, xs, vs, z, pe, pd = y
+        # --- W = I - g J (diagonal + spool block) at the start of the step, kept for its sub-steps
+        t2 = c.t2
+        k = c.korif
+        f_in = _lookup(c.tab_in_of_a, a)
+        f_ex = _lookup(c.tab_ex_of_a, a)
+        s = (c.p_set - pm) / c.band
+        if 0.0 < s < 1.0:
+            jm = k * c.a_mfeed * (-_sqrtr(c.p_line - pm, t2) / c.band - s * _dsqrtr(c.p_line - pm, t2))
+        elif s >= 1.0:
+            jm = -k * c.a_mfeed * _dsqrtr(c.p_line - pm, t2)
+        elif s > -1.0:
+            jm = -k * c.a_mrel * (_sqrtr(pm, t2) / c.band - s * _dsqrtr(pm, t2))
+        else:
+            jm = -k * c.a_mrel * _dsqrtr(pm, t2)
+        dsin = k * c.a_in * f_in * _dsqrtr(pm - ps, t2)
+        w_i = 1.0 / (1.0 + g * c.r_ohm / c.l_h)
+        w_a = 1.0 / (1.0 + g / c.tau_arm)
+        w_m = 1.0 / (1.0 - g * (jm - c.g_cons - dsin) / c.c_mod)
+        w_s = 1.0 / (1.0 + g * (dsin + k * c.a_ex * f_ex * _dsqrtr(ps, t2)) / c.c_sol)
+        op = xs - c.overlap
+        on = -xs - c.overlap
+        xe = c.underlap - xs
+        xd = c.underlap + xs
+        je = k * c.width_ex * _dsqrtr(pe, t2) * xe if xe > 0.0 else 0.0
+        if op > 0.0:
+            je += k * c.width * op * _dsqrtr(c.p_line - pe, t2)
+        jd = k * c.width_ex * _dsqrtr(pd, t2) * xd if xd > 0.0 else 0.0
+        if on > 0.0:
+            jd += k * c.width * on * _dsqrtr(c.p_line - pd, t2)
+        w_e = 1.0 / (1.0 + g * (je + c.g_conv + c.g_eng) / c.c_eng)
+        w_d = 1.0 / (1.0 + g * (jd + c.g_conv + c.g_dis) / c.c_dis)
+        k_eff = c.k_spring
+        if xs > c.x_spring2:
+            k_eff += c.k_spring2
+        if xs > c.stroke or xs < -c.stroke:
+            k_eff += c.k_stop
+        mass = c.mass
+        alpha = 1.0 / (1.0 + g * abs(vs) / c.z_max)
+        gz = g * (1.0 - (z if vs >= 0.0 else -z) / c.z_max)  # g * d(dz/dt)/dv
+        gk = g * k_eff / mass
+        gsa = g * c.sigma0 / mass * alpha
+        w_v = 1.0 / (1.0 + g * c.c_dash / mass + g * gk + gsa * gz)
+        deriv = _deriv
+        t = t_s
+        for _ in range(self.n_sub):
+            # stage 1: W k1 = f(y)
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = deriv(c, t, d, i_a, a, pm, ps, xs, vs, z, pe, pd)
+            a0 = r0 * w_i
+            a1 = r1 * w_a
+            a2 = r2 * w_m
+            a3 = r3 * w_s
+            a5 = (r5 - gk * r4 - gsa * r6) * w_v
+            a4 = r4 + g * a5
+            a6 = alpha * (r6 + gz * a5)
+            a7 = r7 * w_e
+            a8 = r8 * w_d
+            # stage 2: W k2 = f(y + h k1) - 2 k1
+            r0, r1, r2, r3, r4, r5, r6, r7, r8 = deriv(
+                c, t + h, d, i_a + h * a0, a + h * a1, pm + h * a2, ps + h * a3, xs + h * a4, vs + h * a5,
+                z + h * a6, pe + h * a7, pd + h * a8)
+            r4 -= 2.0 * a4
+            r5 -= 2.0 * a5
+            r6 -= 2.0 * a6
+            b5 = (r5 - gk * r4 - gsa * r6) * w_v
+            b4 = r4 + g * b5
+            b6 = alpha * (r6 + gz * b5)
+            # y += h (3/2 k1 + 1/2 k2)
+            i_a += h * (1.5 * a0 + 0.5 * (r0 - 2.0 * a0) * w_i)
+            a += h * (1.5 * a1 + 0.5 * (r1 - 2.0 * a1) * w_a)
+            pm += h * (1.5 * a2 + 0.5 * (r2 - 2.0 * a2) * w_m)
+            ps += h * (1.5 * a3 + 0.5 * (r3 - 2.0 * a3) * w_s)
+            xs += h * (1.5 * a4 + 0.5 * b4)
+            vs += h * (1.5 * a5 + 0.5 * b5)
+            z += h * (1.5 * a6 + 0.5 * b6)
+            pe += h * (1.5 * a7 + 0.5 * (r7 - 2.0 * a7) * w_e)
+            pd += h * (1.5 * a8 + 0.5 * (r8 - 2.0 * a8) * w_d)
+            t += h
+        # the mean stroke and the bristle deflection are bounded physically; keep round-off inside
+        a = 0.0 if a < 0.0 else (1.0 if a > 1.0 else a)
+        zm = c.z_max
+        z = -zm if z < -zm else (zm if z > zm else z)
+        return (i_a, a, pm, ps, xs, vs, z, pe, pd)
+
+    def _substeps_switching(self, t_s: float, d: float, y: tuple) -> tuple:
         c = self._c
         h = self._h
         t2 = c.t2
         k = c.korif
-        d = duty_pct if duty_pct > 0.0 else 0.0
-        d = d if d < 100.0 else 100.0
-        i_a, a, pm, ps, x_mm, v_mm, z_um, pe, pd = self.x.tolist()
-        xs = x_mm * 1e-3
-        vs = v_mm * 1e-3
-        z = z_um * 1e-6
-        ripple = c.ripple
-        p_line = c.p_line
         kw = k * c.width
         kx = k * c.width_ex
-        a_in_k = k * c.a_in
-        a_ex_k = k * c.a_ex
+        kin = k * c.a_in
+        kex = k * c.a_ex
         mass = c.mass
         zmax = c.z_max
-        sigma0 = c.sigma0
-        e_coil = self._e_coil
-        e_arm = self._e_arm
-        i_ss = c.i_full * d * 0.01
+        p_line = c.p_line
+        i_a, a, pm, ps, xs, vs, z, pe, pd = y
         t = t_s
         for _ in range(self.n_sub):
-            # --- coil and armature
-            if ripple:
-                i_a = _coil_pwm_exact(i_a, t, h, d, c)
-                a += h * _armature_rate(i_a, a, c.i_pull, c.i_drop, c.arm_rate)
-                a = 0.0 if a < 0.0 else (1.0 if a > 1.0 else a)
-                f_in, f_ex = _open_fractions(a, c.ov_in, c.ov_ex)
-            else:
-                i_a = i_ss + (i_a - i_ss) * e_coil
-                a_t = _lookup(c.tab_a_of_duty, i_a / c.i_full)
-                a = a_t + (a - a_t) * e_arm
-                f_in = _lookup(c.tab_in_of_a, a)
-                f_ex = _lookup(c.tab_ex_of_a, a)
+            i_a = _coil_pwm_exact(i_a, t, h, d, c)
+            a += h * _armature_rate(i_a, a, c.i_pull, c.i_drop, c.arm_rate)
+            a = 0.0 if a < 0.0 else (1.0 if a > 1.0 else a)
+            f_in, f_ex = _open_fractions(a, c.ov_in, c.ov_ex)
             t += h
-            # --- modulator pressure (linearly implicit)
+            # modulator and solenoid pressures, each linearly implicit in itself
+            r = _deriv(c, t, d, i_a, a, pm, ps, xs, vs, z, pe, pd)
             s = (c.p_set - pm) / c.band
-            dpl = p_line - pm
-            if s <= 0.0:
-                af, daf = 0.0, 0.0
+            if 0.0 < s < 1.0:
+                jm = k * c.a_mfeed * (-_sqrtr(p_line - pm, t2) / c.band - s * _dsqrtr(p_line - pm, t2))
             elif s >= 1.0:
-                af, daf = c.a_mfeed, 0.0
+                jm = -k * c.a_mfeed * _dsqrtr(p_line - pm, t2)
+            elif s > -1.0:
+                jm = -k * c.a_mrel * (_sqrtr(pm, t2) / c.band - s * _dsqrtr(pm, t2))
             else:
-                af, daf = c.a_mfeed * s, -c.a_mfeed / c.band
-            if s >= 0.0:
-                ar, dar = 0.0, 0.0
-            elif s <= -1.0:
-                ar, dar = c.a_mrel, 0.0
-            else:
-                ar, dar = -c.a_mrel * s, c.a_mrel / c.band
-            dps_in = pm - ps
-            q_sin = a_in_k * f_in * _sqrtr(dps_in, t2)
-            dq_sin = a_in_k * f_in * _dsqrtr(dps_in, t2)
-            f = k * (af * _sqrtr(dpl, t2) - ar * _sqrtr(pm, t2)) - c.g_cons * pm - q_sin
-            fp = (k * (daf * _sqrtr(dpl, t2) - af * _dsqrtr(dpl, t2) - dar * _sqrtr(pm, t2)
-                       - ar * _dsqrtr(pm, t2)) - c.g_cons - dq_sin)
-            pm += h * f / (c.c_mod - h * fp)
-            # --- solenoid pressure (linearly implicit)
-            dps_in = pm - ps
-            q_sin = a_in_k * f_in * _sqrtr(dps_in, t2)
-            f = q_sin - a_ex_k * f_ex * _sqrtr(ps, t2) - c.a_sig * vs
-            fp = -a_in_k * f_in * _dsqrtr(dps_in, t2) - a_ex_k * f_ex * _dsqrtr(ps, t2)
-            ps += h * f / (c.c_sol - h * fp)
-            # --- spool block (x, v, z) linearly implicit in spring/stop, dashpot and friction stiffness
-            op = xs - c.overlap
-            op = op if op > 0.0 else 0.0
-            on = -xs - c.overlap
-            on = on if on > 0.0 else 0.0
-            xe = c.underlap - xs
-            xe = xe if xe > 0.0 else 0.0
-            xd = c.underlap + xs
-            xd = xd if xd > 0.0 else 0.0
-            f_flow = c.k_ff * (c.width * (on * abs(p_line - pd) - op * abs(p_line - pe))
-                               + c.width_ex * (xe * abs(pe) - xd * abs(pd)))
-            f_const = c.a_sig * ps * 1e5 - c.f0 - c.a_fb * (pe - pd) * 1e5 + f_flow
+                jm = -k * c.a_mrel * _dsqrtr(pm, t2)
+            dsin = kin * f_in * _dsqrtr(pm - ps, t2)
+            pm += h * r[2] / (1.0 - h * (jm - c.g_cons - dsin) / c.c_mod)
+            ps += h * r[3] / (1.0 + h * (dsin + kex * f_ex * _dsqrtr(ps, t2)) / c.c_sol)
+            # spool block, linearly implicit in spring/stop, dashpot and friction stiffness
+            r = _deriv(c, t, d, i_a, a, pm, ps, xs, vs, z, pe, pd)
             k_eff = c.k_spring
-            if xs > c.stroke:
-                k_eff += c.k_stop
-                f_const += c.k_stop * c.stroke
-            elif xs < -c.stroke:
-                k_eff += c.k_stop
-                f_const -= c.k_stop * c.stroke
             if xs > c.x_spring2:
                 k_eff += c.k_spring2
-                f_const += c.k_spring2 * c.x_spring2
+            if xs > c.stroke or xs < -c.stroke:
+                k_eff += c.k_stop
             alpha = 1.0 / (1.0 + h * abs(vs) / zmax)
             hm = h / mass
-            vs = ((vs + hm * (f_const - k_eff * xs - sigma0 * alpha * z))
-                  / (1.0 + hm * (c.c_dash + h * k_eff + h * sigma0 * alpha)))
+            # r[5] holds the full force / mass at (x, v, z); implicit corrections for the linear terms
+            dv = (r[5] * h - hm * (h * k_eff * vs + c.sigma0 * (alpha * (z + h * vs) - z))) / (
+                1.0 + hm * (c.c_dash + h * k_eff + h * c.sigma0 * alpha))
+            vs += dv
             xs += h * vs
             z = alpha * (z + h * vs)
-            if z > zmax:
-                z = zmax
-            elif z < -zmax:
-                z = -zmax
-            # --- chamber pressures (linearly implicit, Gauss-Seidel)
+            z = -zmax if z < -zmax else (zmax if z > zmax else z)
+            # chamber pressures, each linearly implicit in itself
+            r = _deriv(c, t, d, i_a, a, pm, ps, xs, vs, z, pe, pd)
             op = xs - c.overlap
-            op = op if op > 0.0 else 0.0
             on = -xs - c.overlap
-            on = on if on > 0.0 else 0.0
             xe = c.underlap - xs
-            xe = xe if xe > 0.0 else 0.0
             xd = c.underlap + xs
-            xd = xd if xd > 0.0 else 0.0
-            de = p_line - pe
-            f = kw * op * _sqrtr(de, t2) - kx * xe * _sqrtr(pe, t2) - c.g_conv * (pe - pd) - c.g_eng * pe
-            fp = -kw * op * _dsqrtr(de, t2) - kx * xe * _dsqrtr(pe, t2) - c.g_conv - c.g_eng
-            pe += h * f / (c.c_eng - h * fp)
-            dd = p_line - pd
-            f = kw * on * _sqrtr(dd, t2) - kx * xd * _sqrtr(pd, t2) + c.g_conv * (pe - pd) - c.g_dis * pd
-            fp = -kw * on * _dsqrtr(dd, t2) - kx * xd * _dsqrtr(pd, t2) - c.g_conv - c.g_dis
-            pd += h * f / (c.c_dis - h * fp)
-        self.x[:] = (i_a, a, pm, ps, xs * 1e3, vs * 1e3, z * 1e6, pe, pd)
-        self.t_s = t_s + self.dt_s
-        return pe - pd
+            je = kx * _dsqrtr(pe, t2) * xe if xe > 0.0 else 0.0
+            if op > 0.0:
+                je += kw * op * _dsqrtr(p_line - pe, t2)
+            jd = kx * _dsqrtr(pd, t2) * xd if xd > 0.0 else 0.0
+            if on > 0.0:
+                jd += kw * on * _dsqrtr(p_line - pd, t2)
+            pe += h * r[7] / (1.0 + h * (je + c.g_conv + c.g_eng) / c.c_eng)
+            pd += h * r[8] / (1.0 + h * (jd + c.g_conv + c.g_dis) / c.c_dis)
+        return (i_a, a, pm, ps, xs, vs, z, pe, pd)
 
 
 def _coil_pwm_exact(i_a: float, t0: float, h: float, duty_pct: float, c: _Consts) -> float:
-    """Coil current after [t0, t0+h] under the on/off PWM, exact across switching instants."""
+    """Coil current after [t0, t0+h] under the on/off PWM, exact across the switching instants.
+
+    The PWM period starts switched on; segments between switching instants are integrated exactly,
+    the level of a segment is taken at its midpoint (robust against rounding at the instants).
+    """
     period = 1.0 / c.carrier_hz
     on_s = duty_pct * 0.01 * period
+    t_end = t0 + h
+    k = math.floor(t0 / period)
+    cuts = []
+    while True:
+        base = k * period
+        for tc in (base, base + on_s):
+            if t0 < tc < t_end:
+                cuts.append(tc)
+        if base + period >= t_end:
+            break
+        k += 1
+    cuts.sort()
+    cuts.append(t_end)
     tau = c.tau_coil
     t = t0
-    t_end = t0 + h
-    while t < t_end - 1e-15:
-        ph = t - math.floor(t / period) * period
-        if ph < on_s:
-            seg = min(on_s - ph, t_end - t)
-            target = c.i_full
-        else:
-            seg = min(period - ph, t_end - t)
-            target = 0.0
+    for tc in cuts:
+        seg = tc - t
         if seg <= 0.0:
-            seg = min(1e-12, t_end - t)
+            continue
+        mid = 0.5 * (t + tc)
+        ph = mid - math.floor(mid / period) * period
+        target = c.i_full if ph < on_s else 0.0
         i_a = target + (i_a - target) * math.exp(-seg / tau)
-        t += seg
+        t = tc
     return i_a
 
 
@@ -630,17 +735,31 @@ def _guess_state(p: ActuatorParams, duty_pct: float) -> np.ndarray:
 
 @functools.lru_cache(maxsize=64)
 def _settled(p: ActuatorParams, duty_pct: float) -> tuple[float, ...]:
-    st = ActuatorStepper(p, 1e-3, x0=_guess_state(p, max(duty_pct - 3.0, 0.0)))
+    d_below = max(duty_pct - 3.0, 0.0)
+    st = ActuatorStepper(p, 1e-3, x0=_guess_state(p, d_below))
     t = 0.0
     for _ in range(1000):  # approach from below: the friction state sits on the rising branch
-        st.step(t, max(duty_pct - 3.0, 0.0))
+        st.step(t, d_below)
         t += 1e-3
-    for _ in range(3000):
-        st.step(t, duty_pct)
-        t += 1e-3
+    prev = None
+    for _ in range(60):  # hold until P_c and p_s move less than 1e-5 bar in 0.5 s (at most 30 s)
+        for _ in range(500):
+            st.step(t, duty_pct)
+            t += 1e-3
+        now = (actuator_output_bar(st.x, p), float(st.x[IDX_SOLENOID]))
+        if prev is not None and not p.pwm_ripple and max(abs(now[0] - prev[0]), abs(now[1] - prev[1])) < 1e-5:
+            break
+        if p.pwm_ripple and t > 3.0:
+            break
+        prev = now
     return tuple(st.x.tolist())
 
 
 def actuator_initial_state(p: ActuatorParams, duty_pct: float) -> np.ndarray:
-    """A settled state at ``duty_pct`` (approached from 3 % below, 3 s of simulated time), a new array."""
+    """A settled state at ``duty_pct`` [%], as a new array (units of ``STATE_NAMES``).
+
+    Simulated with :class:`ActuatorStepper`: 1 s at 3 % below, then held until P_c and the solenoid
+    pressure move less than 1e-5 bar in 0.5 s (3 s with ``pwm_ripple``).  Approached from below, so the
+    friction state is that of the rising branch.  Cached per (parameters, duty).
+    """
     return np.array(_settled(p, float(duty_pct)))

@@ -24,6 +24,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from plant_sim.actuator import (
+    IDX_DISENGAGE,
+    IDX_ENGAGE,
     IDX_SOLENOID,
     ActuatorParams,
     ActuatorStepper,
@@ -128,7 +130,8 @@ def _first_crossing(duty: np.ndarray, pres: np.ndarray, level: float, rising: bo
     return float(duty[k] + f * (duty[k + 1] - duty[k]))
 
 
-def hysteresis_width_pct(duty_up, p_up, duty_down, p_down, levels_bar: Sequence[float] | None = None) -> float:
+def hysteresis_width_pct(duty_up, p_up, duty_down, p_down,
+                         levels_bar: Sequence[float] | None = None) -> float:
     """Mean duty gap [%] between rising and falling branch at the same pressure.
 
     For each level (default 0.1, 0.15, ... 0.5 bar) the rising branch's first upward crossing and the
@@ -157,7 +160,7 @@ def step_response(p: ActuatorParams, duty_from_pct: float, duty_to_pct: float, d
     n = int(round(duration_s / dt_s))
     t = np.arange(n + 1) * dt_s
     out = np.empty(n + 1)
-    out[0] = float(x0[7] - x0[8])
+    out[0] = float(x0[IDX_ENGAGE] - x0[IDX_DISENGAGE])
     for k in range(n):
         out[k + 1] = st.step(t[k], duty_to_pct)
     return t, out
@@ -231,12 +234,14 @@ def zero_pressure_duty_pct(duty_pct, p_up, p_down, band_bar: float = 0.05) -> fl
     return 0.5 * (lo + hi)
 
 
-def slope_breaks_pct(duty_pct, pressure_bar, lo_pct: float = 65.0, hi_pct: float = 97.0, n: int = 2,
-                     min_sep_pct: float = 6.0) -> list[float]:
+def slope_breaks_pct(duty_pct, pressure_bar, lo_pct: float = 61.0, hi_pct: float = 97.0, n: int = 3,
+                     min_sep_pct: float = 5.0) -> list[float]:
     """Duties [%] of the ``n`` largest slope changes of a map inside [lo, hi] (1 % grid expected).
 
     The slope change at duty d is ``|slope(d..d+2) - slope(d-2..d)|`` (two-point slopes over 2 % either
-    side, so a single jump shows as one break); peaks closer than ``min_sep_pct`` are merged.
+    side, so a single jump shows as one break); peaks closer than ``min_sep_pct`` are merged.  On the
+    nominal map the three are: the exit from the overlap dead band (~65 %), the inner spring (~75 %)
+    and the latching solenoid (~90 %).
     """
     d = np.asarray(duty_pct, dtype=float)
     y = np.asarray(pressure_bar, dtype=float)

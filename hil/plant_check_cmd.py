@@ -1,0 +1,54 @@
+"""``hil plant-check --out DIR``: measure the plant's hydraulic actuator as a bench engineer would.
+
+Slow up/down duty sweeps (steady-state map and hysteresis), a duty step (natural frequency, damping),
+written to ``DIR/actuator.json`` with a plot ``DIR/actuator.png``. Runs the plant's actuator on a
+simulated clock at the plant step (no bus needed: the actuator has no feedback from the mechanics).
+"""
+from __future__ import annotations
+
+import json
+import os
+
+from .config import load_bench_config
+
+ACTUATOR_FILE = "actuator.json"
+
+
+def run_plant_check(args) -> int:
+    from plant_sim.actuator_check import characterise, plot_characterisation
+
+    from .assembly import scenario_plant_params
+    from .scenario import Scenario
+
+    cfg = load_bench_config(args.config)
+    scenario = Scenario(variations=tuple(args.variation or ()), source="--variation")
+    params = scenario_plant_params(cfg, scenario).actuator
+    result = characterise(params)
+    result["variations"] = list(args.variation or [])
+    os.makedirs(args.out, exist_ok=True)
+    path = os.path.join(args.out, ACTUATOR_FILE)
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(result, fh, indent=2)
+        fh.write("\n")
+    plot_characterisation(result, os.path.join(args.out, "actuator.png"))
+    print(f"zero-pressure duty      {result['zero_pressure_duty_pct']:.2f} %")
+    print(f"hysteresis width        {result['hysteresis_width_pct']:.2f} % duty")
+    print(f"natural frequency       {result['natural_frequency_hz']:.2f} Hz, damping ratio {result['damping_ratio']:.3f}")
+    print(f"max pressure            {result['max_pressure_bar']:.2f} bar")
+    for key in ("slope_breaks_pct", "solenoid_pressure_range_bar"):
+        if key in result:
+            print(f"{key:<23} {result[key]}")
+    print("steady-state map (duty %: up / down bar):")
+    duty, up, down = result["map_duty_pct"], result["map_pressure_up_bar"], result["map_pressure_down_bar"]
+    for i in range(0, len(duty), 5):
+        print(f"  {duty[i]:5.1f}: {up[i]:6.3f} / {down[i]:6.3f}")
+    print(f"written {path} and actuator.png")
+    return 0
+
+
+def add_subparser(subparsers) -> None:
+    p = subparsers.add_parser("plant-check", help="measure the actuator: map, hysteresis, step response")
+    p.add_argument("--out", required=True, help="directory for actuator.json and actuator.png")
+    p.add_argument("--config")
+    p.add_argument("--variation", action="append", help="apply a named plant variation (repeatable)")
+    p.set_defaults(func=run_plant_check)

@@ -1,0 +1,220 @@
+"""``hil study paper`` and ``hil study montecarlo``: the paper's HIL study (Sec. 5) reproduced in lockstep.
+
+Per scenario the estimators' errors against the bench truth: MSE of the robust observer, the Luenberger
+observer (eta = 0) and the pure predictor over the samples after the first second, their ratio, the
+fraction of samples within 0.1 bar, and the convergence time (first time after which the robust
+observer's |error| stays <= 0.1 bar for 0.5 s).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+
+import numpy as np
+
+from tcu_emulator.node import SIGNAL_COLUMNS
+
+from . import recorder
+from .config import load_bench_config
+
+PAPER_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "passenger-load", "initial-error")
+SETTLE_S = 1.0
+WITHIN_BAR = 0.1
+HOLD_S = 0.5
+COL = {name: i for i, name in enumerate(SIGNAL_COLUMNS)}
+
+
+def estimator_metrics(rows: list[tuple], cycle_s: float = 0.01) -> dict:
+    """Metrics of one run from its signal rows (see module doc)."""
+    a = np.asarray(rows, dtype=float)
+    t = a[:, COL["t_s"]]
+    truth = a[:, COL["pressure_true_bar"]]
+    ok = np.isfinite(truth) & (a[:, COL["inputs_valid"]] > 0)
+    t_start = float(t[ok][0]) if ok.any() else float(t[0])
+    late = ok & (t >= t_start + SETTLE_S)
+    err = {k: a[:, COL[c]] - truth for k, c in (("observer", "pressure_est_bar"), ("luenberger", "pressure_luen_bar"),
+                                                 ("predictor", "pressure_pred_bar"))}
+    mse = {k: float(np.mean(e[late] ** 2)) for k, e in err.items()}
+    within = np.abs(err["observer"][ok]) <= WITHIN_BAR
+    hold = int(round(HOLD_S / cycle_s))
+    convergence = None
+    for i in range(len(within) - hold + 1):
+        if within[i:i + hold].all():
+            convergence = round(float(t[ok][i] - t_start), 3)
+            break
+    finite = all(np.isfinite(e[ok]).all() for e in err.values())
+    return {
+        "mse_observer": mse["observer"],
+        "mse_luenberger": mse["luenberger"],
+        "mse_predictor": mse["predictor"],
+        "ratio_observer_predictor": mse["observer"] / mse["predictor"] if mse["predictor"] > 0 else None,
+        "ratio_luenberger_predictor": mse["luenberger"] / mse["predictor"] if mse["predictor"] > 0 else None,
+        "frac_within_0p1_bar": float(np.mean(np.abs(err["observer"][late]) <= WITHIN_BAR)),
+        "frac_within_0p1_bar_luenberger": float(np.mean(np.abs(err["luenberger"][late]) <= WITHIN_BAR)),
+        "frac_within_0p1_bar_predictor": float(np.mean(np.abs(err["predictor"][late]) <= WITHIN_BAR)),
+        "max_abs_observer_bar": float(np.max(np.abs(err["observer"][late]))),
+        "convergence_s": convergence,
+        "diverged": (not finite) or float(np.max(np.abs(err["observer"][ok]))) > 10.0,
+        "samples": int(late.sum()),
+    }
+
+
+def _slip_rms(rows) -> float:
+    a = np.asarray(rows, dtype=float)
+    sel = a[:, COL["t_s"]] >= SETTLE_S + 1.0
+    e = a[sel, COL["slip_rpm"]] - a[sel, COL["target_slip_rpm"]]
+    return float(np.sqrt(np.mean(e * e)))
+
+
+def run_paper(args) -> int:
+    from .run import run_lockstep
+    from .scenario import load_scenario
+
+    cfg = load_bench_config(args.config)
+    os.makedirs(args.out, exist_ok=True)
+    results, traces = {}, {}
+    for name in args.scenarios or PAPER_SCENARIOS:
+        scenario = load_scenario(name)
+        run_dir = os.path.join(args.out, name)
+        rows = run_lockstep(cfg, scenario, run_dir).tcu.rows
+        m = estimator_metrics(rows, cfg.tcu.cycle_s)
+        m["slip_rms_rpm"] = _slip_rms(rows)
+        results[scenario.name] = m
+        traces[scenario.name] = np.asarray(rows, dtype=float)
+    study = {"scenarios": results, "settle_s": SETTLE_S,
+             "paper": {"ratio_observer_predictor_combined": 0.63,
+                       "note": "observer MSE about 37 % below the predictor's with combined uncertainties; "
+                               "error within a fraction of the ~0.2 bar fluctuation except at isolated points"},
+             "acceptance": _acceptance(results)}
+    recorder.write_json(os.path.join(args.out, "study.json"), study)
+    _print_table(results, study["acceptance"])
+    _plot(traces, os.path.join(args.out, "study.png"))
+    return 0
+
+
+def _acceptance(results: dict) -> dict:
+    out = {}
+    c = results.get("paper-combined")
+    if c:
+        out["combined_ratio_le_0p5"] = bool(c["ratio_observer_predictor"] is not None and c["ratio_observer_predictor"] <= 0.5)
+        out["combined_within_0p1_ge_0p99"] = bool(c["frac_within_0p1_bar"] >= 0.99)
+    i = results.get("initial-error")
+    if i:
+        out["initial_error_converges_within_0p3_s"] = bool(i["convergence_s"] is not None and i["convergence_s"] <= 0.3)
+    return out
+
+
+def _fmt(x, spec):
+    return "n/a" if x is None else format(x, spec)
+
+
+def _print_table(results: dict, acceptance: dict) -> None:
+    print(f"{'scenario':<20} {'MSE obs':>9} {'MSE luen':>9} {'MSE pred':>9} {'obs/pred':>9} "
+          f"{'<=0.1bar':>9} {'conv s':>7} {'slip rms':>9}")
+    for name, m in results.items():
+        print(f"{name:<20} {m['mse_observer']:9.5f} {m['mse_luenberger']:9.5f} {m['mse_predictor']:9.5f} "
+              f"{_fmt(m['ratio_observer_predictor'], '9.3f')} {m['frac_within_0p1_bar']:9.3f} "
+              f"{_fmt(m['convergence_s'], '7.2f')} {m['slip_rms_rpm']:9.2f}")
+    print("paper (combined): observer/predictor MSE ~0.63; acceptance: " +
+          ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in acceptance.items()))
+
+
+def _plot(traces: dict, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(traces), 1, figsize=(10, 2.6 * len(traces)), squeeze=False)
+    for ax, (name, a) in zip(axes[:, 0], traces.items()):
+        t = a[:, COL["t_s"]]
+        ax.plot(t, a[:, COL["pressure_true_bar"]], "k", lw=1.2, label="true (bench sensor)")
+        ax.plot(t, a[:, COL["pressure_est_bar"]], lw=0.9, label="robust observer")
+        ax.plot(t, a[:, COL["pressure_luen_bar"]], lw=0.8, ls="--", label="Luenberger")
+        ax.plot(t, a[:, COL["pressure_pred_bar"]], lw=0.8, ls=":", label="predictor")
+        ax.set_title(name, fontsize=9)
+        ax.set_ylabel("P_c [bar]")
+        ax.grid(True)
+    axes[0, 0].legend(fontsize=7, ncol=4)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+# -- Monte Carlo -------------------------------------------------------------------------------------
+def _draw(rng: np.random.Generator, cfg) -> dict:
+    oc = cfg.observer
+    return {
+        "friction_coefficient": float(rng.uniform(*oc.friction_coefficient_range)),
+        "damping_nms_per_rad": float(rng.uniform(*oc.damping_range_nms_per_rad)),
+        "passengers_kg": float(rng.uniform(*oc.passenger_mass_range_kg)),
+        "estimate_random_nm": float(rng.uniform(0.0, oc.torque_error_max_nm)),
+        "estimate_seed": int(rng.integers(0, 2**31 - 1)),
+    }
+
+
+def _one_draw(job):
+    config_path, scenario_name, duration_s, draw = job
+    from .run import run_lockstep
+    from .scenario import load_scenario
+
+    cfg = load_bench_config(config_path)
+    base = load_scenario(scenario_name)
+    plant = {"clutch": {"friction_coefficient": draw["friction_coefficient"],
+                        "damping_nms_per_rad": draw["damping_nms_per_rad"]},
+             "vehicle": {"passengers_kg": draw["passengers_kg"]},
+             "engine": {"estimate_random_nm": draw["estimate_random_nm"], "estimate_seed": draw["estimate_seed"]}}
+    scenario = dataclasses.replace(base, duration_s=duration_s, variations=(), plant=plant)
+    rows = run_lockstep(cfg, scenario, None).tcu.rows
+    m = estimator_metrics(rows, cfg.tcu.cycle_s)
+    return {**draw, "rms_observer": math.sqrt(m["mse_observer"]), "rms_luenberger": math.sqrt(m["mse_luenberger"]),
+            "rms_predictor": math.sqrt(m["mse_predictor"]), "diverged": m["diverged"]}
+
+
+def run_montecarlo(args) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    cfg = load_bench_config(args.config)
+    rng = np.random.default_rng(args.seed)
+    jobs = [(args.config, args.scenario, args.duration, _draw(rng, cfg)) for _ in range(args.draws)]
+    workers = max(1, min(args.jobs or os.cpu_count() or 1, len(jobs)))
+    if workers == 1:
+        draws = [_one_draw(j) for j in jobs]
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            draws = list(pool.map(_one_draw, jobs))
+    summary = {}
+    for key in ("rms_observer", "rms_luenberger", "rms_predictor"):
+        x = np.asarray([d[key] for d in draws])
+        summary[key] = {"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)),
+                        "max": float(np.max(x))}
+    result = {"scenario": args.scenario, "duration_s": args.duration, "draws": args.draws, "seed": args.seed,
+              "diverged": int(sum(d["diverged"] for d in draws)), "summary": summary, "runs": draws}
+    os.makedirs(args.out, exist_ok=True)
+    recorder.write_json(os.path.join(args.out, "montecarlo.json"), result)
+    print(f"{args.draws} draws of mu, c, passengers, torque-error bound in the design ranges "
+          f"({args.scenario}, {args.duration} s each); diverged: {result['diverged']}")
+    for key, s in summary.items():
+        print(f"  {key:<16} p50 {s['p50']:.4f}  p95 {s['p95']:.4f}  max {s['max']:.4f} bar")
+    return 1 if result["diverged"] else 0
+
+
+def add_subparser(subparsers) -> None:
+    p = subparsers.add_parser("study", help="batch studies: 'paper' (Sec. 5 scenarios), 'montecarlo'")
+    sub = p.add_subparsers(dest="study", required=True, parser_class=type(p))
+    q = sub.add_parser("paper", help="run the paper's scenarios in lockstep -> study.json")
+    q.add_argument("--out", required=True)
+    q.add_argument("--config")
+    q.add_argument("--scenarios", nargs="*", help=f"subset (default: {' '.join(PAPER_SCENARIOS)})")
+    q.set_defaults(func=run_paper)
+    q = sub.add_parser("montecarlo", help="parameter draws inside the design ranges -> montecarlo.json")
+    q.add_argument("--out", required=True)
+    q.add_argument("--config")
+    q.add_argument("--scenario", default="paper-combined")
+    q.add_argument("--draws", type=int, default=200)
+    q.add_argument("--duration", type=float, default=10.0)
+    q.add_argument("--seed", type=int, default=1)
+    q.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")
+    q.set_defaults(func=run_montecarlo)

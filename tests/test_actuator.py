@@ -1,0 +1,266 @@
+"""Truth actuator (plant_sim.actuator): the measured properties DESIGN.md section 3 asks for.
+
+Every figure is measured on simulated time with the 1 ms stepper (plant_sim.actuator_check); no
+wall-clock assertions.  The characterisation runs once per module (about 5 s).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from plant_sim.actuator import (
+    IDX_SOLENOID,
+    N_STATES,
+    STATE_NAMES,
+    ActuatorParams,
+    ActuatorStepper,
+    actuator_initial_state,
+    actuator_output_bar,
+    actuator_rhs,
+)
+from plant_sim.actuator_check import (
+    characterise,
+    fit_second_order,
+    hysteresis_sweep,
+    hysteresis_width_pct,
+    plot_characterisation,
+    slope_breaks_pct,
+    step_response,
+)
+
+NOMINAL = ActuatorParams()
+
+
+@pytest.fixture(scope="module")
+def char() -> dict:
+    return characterise(NOMINAL)
+
+
+def _map(char):
+    d = np.array(char["map_duty_pct"])
+    return d, np.array(char["map_pressure_up_bar"]), np.array(char["map_pressure_down_bar"])
+
+
+# --- interface ---------------------------------------------------------------------------------
+
+
+def test_state_layout_and_rhs_shape():
+    assert N_STATES == len(STATE_NAMES) == 9
+    x = actuator_initial_state(NOMINAL, 70.0)
+    dx = actuator_rhs(0.0, x, 70.0, NOMINAL)
+    assert x.shape == dx.shape == (N_STATES,)
+    assert np.all(np.isfinite(dx))
+
+
+def test_initial_state_at_60_pct_is_zero_pressure_and_steady():
+    x = actuator_initial_state(NOMINAL, 60.0)
+    assert abs(actuator_output_bar(x, NOMINAL)) < 0.02
+    dx = actuator_rhs(0.0, x, 60.0, NOMINAL)
+    assert abs(dx[7]) < 1e-3 and abs(dx[8]) < 1e-3  # chamber pressures settled [bar/s]
+
+
+def test_every_float_parameter_is_ranged_and_default_inside():
+    for f in dataclasses.fields(ActuatorParams):
+        if f.type in ("float", float):
+            lo, hi = f.metadata["min"], f.metadata["max"]
+            assert lo <= getattr(NOMINAL, f.name) <= hi, f.name
+
+
+def test_reset_returns_to_settled_state():
+    st = ActuatorStepper(NOMINAL, 1e-3, duty_pct=60.0)
+    for k in range(300):
+        st.step(k * 1e-3, 80.0)
+    st.reset(70.0)
+    np.testing.assert_allclose(st.x, actuator_initial_state(NOMINAL, 70.0), atol=1e-12)
+
+
+# --- pilot stage -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("duty_pct", [10.0, 60.0, 95.0])
+def test_modulator_regulates_about_4_bar(duty_pct):
+    x = actuator_initial_state(NOMINAL, duty_pct)
+    assert 3.9 <= x[2] <= 4.15
+
+
+def test_solenoid_pressure_spans_0_to_4_bar(char):
+    ps = np.array(char["map_solenoid_up_bar"])
+    assert char["solenoid_pressure_min_bar"] < 0.05
+    assert 3.8 <= char["solenoid_pressure_max_bar"] <= 4.2
+    assert np.all(np.diff(ps) >= -1e-3)  # rises with duty
+
+
+# --- steady-state map --------------------------------------------------------------------------
+
+
+def test_zero_pressure_within_2_pct_of_60(char):
+    d, up, down = _map(char)
+    assert abs(char["zero_pressure_duty_pct"] - 60.0) <= 2.0
+    k60 = int(np.argmin(abs(d - 60.0)))
+    assert abs(up[k60]) < 0.05 and abs(down[k60]) < 0.05
+
+
+def test_map_monotone_above_60_and_negative_below(char):
+    d, up, _ = _map(char)
+    above = d >= 60.0
+    assert np.all(np.diff(up[above]) >= -1e-3)
+    core = (d >= 66.0) & (d <= 90.0)
+    assert np.all(np.diff(up[core]) > 0.02)
+    assert up[d == 40.0][0] < -0.5 and up[d == 20.0][0] < -1.5
+
+
+def test_map_reaches_3_5_bar_near_full_duty(char):
+    d, up, down = _map(char)
+    assert np.all(up[d >= 95.0] >= 3.5)
+    assert char["max_pressure_bar"] >= 3.5
+
+
+def test_map_slope_breaks_near_75_and_90_pct(char):
+    d, up, _ = _map(char)
+    breaks = char["slope_break_duties_pct"]
+    assert any(73.0 <= b <= 78.0 for b in breaks), breaks
+    assert any(88.0 <= b <= 92.0 for b in breaks), breaks
+    slope = np.diff(up)  # bar per % on the 1 % grid, slope[k] between d[k] and d[k+1]
+    below_75 = slope[(d[:-1] >= 66) & (d[:-1] < 74)].mean()
+    above_75 = slope[(d[:-1] >= 77) & (d[:-1] < 87)].mean()
+    assert above_75 < 0.8 * below_75
+    # nearly discontinuous at ~90 %: one 1 % step rises > 3x the neighbouring slope
+    k90 = int(np.argmax(slope[(d[:-1] >= 85) & (d[:-1] < 95)])) + int(np.argmax(d >= 85))
+    assert 88.0 <= d[k90] <= 92.0
+    assert slope[k90] > 3.0 * above_75
+
+
+def test_slope_breaks_pct_finds_a_kink():
+    d = np.arange(60.0, 101.0)
+    y = np.where(d < 80.0, 0.1 * (d - 60.0), 2.0 + 0.02 * (d - 80.0))
+    assert slope_breaks_pct(d, y, n=1) == [80.0]
+
+
+# --- hysteresis ----------------------------------------------------------------------------------
+
+
+def test_hysteresis_2_to_4_pct_wide_near_60(char):
+    assert 2.0 <= char["hysteresis_width_pct"] <= 4.0
+
+
+def test_hysteresis_is_rate_independent():
+    """Dahl friction holds its force at rest: halving the sweep rate keeps the width (within 0.3 %)."""
+    w_fast = hysteresis_width_pct(*hysteresis_sweep(NOMINAL, 56.0, 68.0, 2.0))
+    w_slow = hysteresis_width_pct(*hysteresis_sweep(NOMINAL, 56.0, 68.0, 1.0))
+    assert w_slow > 2.0
+    assert abs(w_fast - w_slow) < 0.3
+
+
+# --- dynamics ------------------------------------------------------------------------------------
+
+
+def test_step_response_natural_frequency_4_to_6_hz(char):
+    """Step 65 -> 72 % duty, least-squares 2nd-order fit: f_n ~ 4.9 Hz, zeta ~ 0.89 (stated)."""
+    assert 4.0 <= char["natural_frequency_hz"] <= 6.0
+    assert 0.75 <= char["damping_ratio"] <= 1.0
+
+
+def test_fit_second_order_recovers_a_known_system():
+    wn, zeta = 2 * math.pi * 5.0, 0.4
+    t = np.linspace(0.0, 1.5, 1501)
+    wd = wn * math.sqrt(1 - zeta ** 2)
+    y = 2.0 + 0.5 * (1 - np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t)))
+    fn, z = fit_second_order(t, y)
+    assert abs(fn - 5.0) < 1e-3 and abs(z - 0.4) < 1e-3
+
+
+def test_stepper_agrees_with_radau():
+    """1 ms stepper (4 ROS2 sub-steps) vs solve_ivp Radau rtol 1e-8, 2 s duty profile: < 0.02 bar."""
+    from scipy.integrate import solve_ivp
+
+    profile = [(0.0, 60.0), (0.2, 70.0), (0.6, 66.0), (1.0, 80.0), (1.4, 58.0), (1.7, 72.0)]
+    t_end, dt = 2.0, 1e-3
+    n = int(round(t_end / dt))
+    grid = np.arange(n + 1) * dt
+    x0 = actuator_initial_state(NOMINAL, 60.0)
+    st = ActuatorStepper(NOMINAL, dt, x0=x0)
+    duty = np.empty(n)
+    for t_s, d in profile:
+        duty[int(round(t_s / dt)):] = d
+    y_step = np.empty(n + 1)
+    y_step[0] = actuator_output_bar(x0, NOMINAL)
+    for k in range(n):
+        y_step[k + 1] = st.step(grid[k], duty[k])
+    y_ref = np.empty(n + 1)
+    x = x0
+    edges = [t for t, _ in profile] + [t_end]
+    for j, (t0, d) in enumerate(profile):
+        k0, k1 = int(round(t0 / dt)), int(round(edges[j + 1] / dt))
+        sol = solve_ivp(lambda t, xx, d=d: actuator_rhs(t, xx, d, NOMINAL), (grid[k0], grid[k1]), x,
+                        method="Radau", rtol=1e-8, atol=1e-10, t_eval=grid[k0:k1 + 1])
+        assert sol.success
+        y_ref[k0:k1 + 1] = sol.y[7] - sol.y[8]
+        x = sol.y[:, -1]
+    err = np.abs(y_step - y_ref)
+    assert err.max() < 0.02
+    assert np.sqrt(np.mean(err ** 2)) < 0.005
+
+
+@pytest.mark.parametrize("temp_degC", [-30.0, 80.0, 150.0])
+@pytest.mark.parametrize("duty_pct", [0.0, 100.0])
+def test_stepper_stable_at_the_extremes(temp_degC, duty_pct):
+    p = ActuatorParams(oil_temp_degC=temp_degC)
+    st = ActuatorStepper(p, 1e-3, x0=actuator_initial_state(NOMINAL, 60.0))
+    out = [st.step(k * 1e-3, duty_pct) for k in range(1000)]
+    assert np.all(np.isfinite(out)) and np.all(np.isfinite(st.x))
+    assert -10.0 < min(out) and max(out) < 10.0
+    assert abs(st.x[4]) < 1.3  # spool within its stops [mm]
+
+
+# --- ripple --------------------------------------------------------------------------------------
+
+
+def test_ripple_off_output_is_smooth():
+    """Constant duty after a step: no chatter from the friction model or the integrator."""
+    st = ActuatorStepper(NOMINAL, 1e-3, duty_pct=60.0)
+    y = np.array([st.step(k * 1e-3, 70.0) for k in range(3000)])
+    tail = y[1000:]
+    slope = np.diff(tail)
+    moving = slope[np.abs(slope) > 1e-12]
+    assert np.count_nonzero(np.diff(np.sign(moving))) == 0  # monotone settling
+    assert np.ptp(y[2000:]) < 1e-6
+
+
+def test_ripple_on_peak_to_peak_at_70_pct():
+    x0 = actuator_initial_state(NOMINAL, 70.0)
+    p = dataclasses.replace(NOMINAL, pwm_ripple=True)
+    st = ActuatorStepper(p, 1e-3, x0=x0)
+    y = np.array([st.step(k * 1e-3, 70.0) for k in range(2000)])[1000:]
+    assert 0.05 <= np.ptp(y) <= 0.3
+    assert abs(np.mean(y) - actuator_output_bar(x0, NOMINAL)) < 0.2  # averaged model ~ switching mean
+    p_s = st.x[IDX_SOLENOID]
+    assert 0.0 <= p_s <= 4.2
+
+
+# --- temperature -----------------------------------------------------------------------------------
+
+
+def test_oil_temperature_changes_the_step_response():
+    t, y80 = step_response(NOMINAL, 65.0, 72.0, 1.5)
+    _, y20 = step_response(ActuatorParams(oil_temp_degC=20.0), 65.0, 72.0, 1.5)
+    f80, _ = fit_second_order(t, y80)
+    f20, _ = fit_second_order(t, y20)
+    assert f20 < 0.7 * f80  # cold oil: the dashpot is ~7x more viscous
+    assert abs(y20[-1] - y80[-1]) > 0.03  # and the gain (leak flows) changes
+
+
+# --- outputs ---------------------------------------------------------------------------------------
+
+
+def test_characterise_keys_and_plot(char, tmp_path):
+    for key in ("zero_pressure_duty_pct", "hysteresis_width_pct", "natural_frequency_hz", "damping_ratio",
+                "max_pressure_bar"):
+        assert isinstance(char[key], float)
+    assert len(char["map_duty_pct"]) == len(char["map_pressure_up_bar"]) == len(char["map_pressure_down_bar"]) == 101
+    png = tmp_path / "actuator.png"
+    plot_characterisation(char, str(png))
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
