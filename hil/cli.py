@@ -208,7 +208,10 @@ def _extra_subcommands():
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or argparse's one-line usage error (exit 2)
+        return int(exc.code or 0)
     try:
         return args.func(args)
     except KeyboardInterrupt:

@@ -16,7 +16,8 @@ States (``STATE_NAMES``, units in the names)::
     2 modulator_pressure_bar C_m dp_m/dt = Q_mod(p_m) - Q_sol_in - G_cons p_m
     3 solenoid_pressure_bar  C_s dp_s/dt = Q_sol_in - Q_sol_ex - A_s v
     4 spool_position_mm      dx/dt = v        (x > 0: towards engage)
-    5 spool_velocity_mm_s    m dv/dt = A_s p_s - F_0 - k x - A_fb (P_e - P_d) - c v - F_fric + F_flow + F_stop
+    5 spool_velocity_mm_s    m dv/dt = A_s p_s - F_0 - k x - k2 (x - x2)+ - A_fb (P_e - P_d) - c v
+                                       - F_fric + F_flow + F_stop
     6 friction_state_um      Dahl friction: dz/dt = v - |v| z / z_max,  F_fric = F_coulomb z / z_max
     7 engage_pressure_bar    C_e dP_e/dt = Q_e_feed - Q_e_exh - G_conv (P_e - P_d) - G_e P_e
     8 disengage_pressure_bar C_d dP_d/dt = Q_d_feed - Q_d_exh + G_conv (P_e - P_d) - G_d P_d
@@ -47,8 +48,9 @@ model: the coil, the rate-limited latching armature and the solenoid chamber are
 parameter set over carrier periods (``_pwm_tables``), giving the mean stroke versus duty and effective
 opening fractions that reproduce the switching model's mean solenoid pressure and flow (so
 ``pwm_carrier_hz`` shapes the map).  With ``pwm_ripple=True`` the coil sees the on/off PWM and the
-armature moves in time, which gives the pressure ripple; its mean differs from the averaged model by
-about 0.1 bar (the spool is dithered across its metering edges).
+armature moves in time, which gives the pressure ripple (~0.16 bar peak to peak at 70 %).  Its mean
+agrees with the averaged model to a few 0.01 bar, but the 50 Hz dither of the spool removes the friction
+hysteresis (as PWM dither does on real valves).
 
 Units: pressures bar (gauge), spool position mm, time s, flows m^3/s inside.  No scipy here: this
 module runs in the real-time plant process.
@@ -121,7 +123,7 @@ class ActuatorParams:
     sol_inlet_overlap_frac: float = _r(0.15, 0.0, 0.45, "guess: stroke fraction before the inlet opens")
     sol_exhaust_overlap_frac: float = _r(0.15, 0.0, 0.45, "guess: stroke fraction before the exhaust opens")
     sol_volume_cm3: float = _r(2.0, 0.1, 50.0, "guess: line #11 plus spool end chamber")
-    sol_accumulator_mm3_per_bar: float = _r(50.0, 0.0, 1000.0, "guess, tuned: ripple ~0.14 bar, pilot ~10 ms")
+    sol_accumulator_mm3_per_bar: float = _r(50.0, 0.0, 1000.0, "guess, tuned: ripple ~0.16 bar, pilot ~10 ms")
     # --- pressure modulator valve (#7 line -> #9) -----------------------------------------------
     line_pressure_bar: float = _r(10.0, 5.0, 25.0, "DESIGN.md: e.g. 10 bar line")
     modulator_setpoint_bar: float = _r(4.15, 2.0, 8.0, "guess: no-flow setpoint, ~4.0 bar flowing (paper)")
@@ -134,24 +136,24 @@ class ActuatorParams:
     cv_signal_area_mm2: float = _r(78.5, 5.0, 500.0, "guess: 10 mm spool end under p_s")
     cv_feedback_area_mm2: float = _r(40.0, 5.0, 500.0, "guess, tuned so that P_c > 3.5 bar above 91 %")
     cv_spring_rate_N_per_mm: float = _r(5.0, 0.1, 100.0, "guess: outer return spring")
-    cv_spring2_rate_N_per_mm: float = _r(80.0, 0.0, 500.0, "guess: caged inner spring, sets the 75 % break")
-    cv_spring2_free_mm: float = _r(0.135, 0.0, 5.0, "guess, tuned: inner spring takes load at ~75 %")
-    cv_spring_preload_N: float = _r(8.85, 0.0, 200.0, "tuned so that P_c = 0 at 60 % duty")
+    cv_spring2_rate_N_per_mm: float = _r(120.0, 0.0, 500.0, "guess: caged inner spring, sets the 75 % break")
+    cv_spring2_free_mm: float = _r(0.115, 0.0, 5.0, "guess, tuned: inner spring takes load at ~75 %")
+    cv_spring_preload_N: float = _r(8.78, 0.0, 200.0, "tuned so that P_c = 0 at 60 % duty")
     cv_overlap_mm: float = _r(0.08, 0.0, 0.5, "guess: feed-edge overlap, the dead band at 60 %")
-    cv_port_width_mm: float = _r(9.0, 0.1, 40.0, "guess, tuned with the dashpot for f_n ~ 5 Hz")
+    cv_port_width_mm: float = _r(15.0, 0.1, 40.0, "guess, tuned with the dashpot for f_n ~ 5 Hz")
     cv_exhaust_underlap_mm: float = _r(0.03, 0.0, 0.5, "guess: exhaust edges open at centre (both vented)")
     cv_exhaust_width_mm: float = _r(8.0, 0.1, 40.0, "guess: exhaust port width")
     cv_stroke_mm: float = _r(1.2, 0.2, 5.0, "guess: travel to the end stops")
     cv_spool_mass_g: float = _r(8.0, 0.5, 100.0, "guess: steel spool 10 mm x 20 mm")
-    cv_dashpot_N_s_per_m: float = _r(270.0, 1.0, 1e5, "at 80 degC; guess, tuned so that f_n ~ 5 Hz")
-    cv_coulomb_friction_N: float = _r(1.1, 0.0, 20.0, "guess, tuned: hysteresis ~2.7 % duty at 60 %")
-    cv_presliding_um: float = _r(15.0, 0.5, 200.0, "guess: Dahl pre-sliding displacement z_max")
+    cv_dashpot_N_s_per_m: float = _r(360.0, 1.0, 1e5, "at 80 degC; guess, tuned so that f_n ~ 5 Hz")
+    cv_coulomb_friction_N: float = _r(0.62, 0.0, 20.0, "guess, tuned: hysteresis ~2.9 % duty at 60 %")
+    cv_presliding_um: float = _r(2.0, 0.5, 200.0, "guess: Dahl pre-sliding displacement z_max")
     cv_flow_force_coeff: float = _r(0.43, 0.0, 1.0, "2 Cd cos(69 deg) (Merritt 1967, jet at 69 deg)")
     cv_stop_stiffness_N_per_mm: float = _r(200.0, 1.0, 1e4, "guess: compliant end stop")
     discharge_coeff: float = _r(0.65, 0.3, 0.9, "sharp-edged orifice, textbook")
     laminar_transition_bar: float = _r(0.02, 1e-4, 1.0, "numerical: laminar core of the orifice law")
     # --- engage / disengage chambers (converter apply side / release side) ----------------------
-    engage_volume_cm3: float = _r(800.0, 10.0, 5000.0, "guess: apply side incl. torus; tuned for f_n")
+    engage_volume_cm3: float = _r(700.0, 10.0, 5000.0, "guess: apply side incl. torus; tuned for f_n")
     disengage_volume_cm3: float = _r(300.0, 10.0, 5000.0, "guess: release chamber piston-cover")
     chamber_bulk_modulus_bar: float = _r(1000.0, 50.0, 20000.0, "guess: aerated converter oil + housing")
     oil_bulk_modulus_bar: float = _r(12000.0, 1000.0, 20000.0, "ATF with little air, textbook ~1.2-1.5 GPa")
@@ -483,9 +485,12 @@ class ActuatorStepper:
     Averaged model (``pwm_ripple=False``): ``n_sub`` sub-steps (default 4 per ms) of the two-stage
     Rosenbrock-W method ROS2 (Verwer et al. 1999; 2nd order for any Jacobian approximation, L-stable).
     Its W matrix holds the stiff parts: the diagonal of the Jacobian for coil, armature and the four
-    pressures (the modulator and solenoid chambers are very stiff) and the full 3x3 block of the spool
-    (spring + end stops, dashpot, Dahl friction stiffness).  Equilibria of ``actuator_rhs`` are fixed
-    points, and the stiff modes are damped, not ringing, so a constant duty gives a smooth output.
+    pressures (the modulator and solenoid chambers are very stiff), evaluated once per step, and the
+    full 3x3 block of the spool (spring + inner spring + end stops, dashpot, Dahl friction stiffness
+    ``|v|/z_max`` at the quasi-static spool speed), refreshed every sub-step.  Equilibria of
+    ``actuator_rhs`` are fixed points and the stiff modes are damped, not ringing, so a constant duty
+    gives a smooth output.  Measured against Radau (rtol 1e-8) on a 2 s duty profile: max |dP_c|
+    ~0.01 bar at 4 sub-steps (error ~ h^2), ~30 us per 1 ms step in CPython.
 
     Switching model (``pwm_ripple=True``): ``n_sub`` (default 8 per ms) semi-implicit Euler sub-steps;
     the coil is integrated exactly across the PWM switching instants.
@@ -561,22 +566,29 @@ class ActuatorStepper:
             jd += k * c.width * on * _dsqrtr(c.p_line - pd, t2)
         w_e = 1.0 / (1.0 + g * (je + c.g_conv + c.g_eng) / c.c_eng)
         w_d = 1.0 / (1.0 + g * (jd + c.g_conv + c.g_dis) / c.c_dis)
-        k_eff = c.k_spring
-        if xs > c.x_spring2:
-            k_eff += c.k_spring2
-        if xs > c.stroke or xs < -c.stroke:
-            k_eff += c.k_stop
         mass = c.mass
-        alpha = 1.0 / (1.0 + g * abs(vs) / c.z_max)
-        gz = g * (1.0 - (z if vs >= 0.0 else -z) / c.z_max)  # g * d(dz/dt)/dv
-        gk = g * k_eff / mass
-        gsa = g * c.sigma0 / mass * alpha
-        w_v = 1.0 / (1.0 + g * c.c_dash / mass + g * gk + gsa * gz)
+        g_cm = g * c.c_dash / mass
+        g_zm = g / c.z_max
+        gs0 = g * c.sigma0 / mass
         deriv = _deriv
         t = t_s
         for _ in range(self.n_sub):
             # stage 1: W k1 = f(y)
             r0, r1, r2, r3, r4, r5, r6, r7, r8 = deriv(c, t, d, i_a, a, pm, ps, xs, vs, z, pe, pd)
+            # spool block of W, refreshed every sub-step: the Dahl stiffness |v|/z_max is taken at the
+            # larger of |v| and the quasi-static speed |F_drive|/c the spool reaches within ~m/c
+            k_eff = c.k_spring
+            if xs > c.x_spring2:
+                k_eff += c.k_spring2
+            if xs > c.stroke or xs < -c.stroke:
+                k_eff += c.k_stop
+            v_w = abs(r5 * mass / c.c_dash + vs)
+            v_w = v_w if v_w > abs(vs) else abs(vs)
+            alpha = 1.0 / (1.0 + g_zm * v_w)
+            gz = g * (1.0 - (z if vs >= 0.0 else -z) / c.z_max)  # g * d(dz/dt)/dv
+            gk = g * k_eff / mass
+            gsa = gs0 * alpha
+            w_v = 1.0 / (1.0 + g_cm + g * gk + gsa * gz)
             a0 = r0 * w_i
             a1 = r1 * w_a
             a2 = r2 * w_m
@@ -738,8 +750,11 @@ def _settled(p: ActuatorParams, duty_pct: float) -> tuple[float, ...]:
     d_below = max(duty_pct - 3.0, 0.0)
     st = ActuatorStepper(p, 1e-3, x0=_guess_state(p, d_below))
     t = 0.0
-    for _ in range(1000):  # approach from below: the friction state sits on the rising branch
+    for _ in range(1000):
         st.step(t, d_below)
+        t += 1e-3
+    for k in range(1, 501):  # approach from below by a slow ramp: no overshoot, so the friction state
+        st.step(t, d_below + (duty_pct - d_below) * k / 500.0)  # is that of the rising branch
         t += 1e-3
     prev = None
     for _ in range(60):  # hold until P_c and p_s move less than 1e-5 bar in 0.5 s (at most 30 s)
@@ -747,9 +762,10 @@ def _settled(p: ActuatorParams, duty_pct: float) -> tuple[float, ...]:
             st.step(t, duty_pct)
             t += 1e-3
         now = (actuator_output_bar(st.x, p), float(st.x[IDX_SOLENOID]))
-        if prev is not None and not p.pwm_ripple and max(abs(now[0] - prev[0]), abs(now[1] - prev[1])) < 1e-5:
-            break
-        if p.pwm_ripple and t > 3.0:
+        if p.pwm_ripple:
+            if t > 3.0:
+                break
+        elif prev is not None and max(abs(now[0] - prev[0]), abs(now[1] - prev[1])) < 1e-5:
             break
         prev = now
     return tuple(st.x.tolist())
@@ -758,8 +774,8 @@ def _settled(p: ActuatorParams, duty_pct: float) -> tuple[float, ...]:
 def actuator_initial_state(p: ActuatorParams, duty_pct: float) -> np.ndarray:
     """A settled state at ``duty_pct`` [%], as a new array (units of ``STATE_NAMES``).
 
-    Simulated with :class:`ActuatorStepper`: 1 s at 3 % below, then held until P_c and the solenoid
-    pressure move less than 1e-5 bar in 0.5 s (3 s with ``pwm_ripple``).  Approached from below, so the
-    friction state is that of the rising branch.  Cached per (parameters, duty).
+    Simulated with :class:`ActuatorStepper`: 1 s at 3 % below, a 0.5 s ramp, then held until P_c and
+    the solenoid pressure move less than 1e-5 bar in 0.5 s (3 s with ``pwm_ripple``).  Approached from
+    below, so the friction state is that of the rising branch.  Cached per (parameters, duty).
     """
     return np.array(_settled(p, float(duty_pct)))

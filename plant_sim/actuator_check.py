@@ -6,8 +6,9 @@ no files except the PNG of :func:`plot_characterisation`.
 
 Methods (also in each docstring):
 
-* steady-state map: a staircase in duty, each level held ``settle_s``; the recorded value is the mean of
-  the last 100 ms of the level (averages the PWM ripple when it is switched on);
+* steady-state map: duty levels approached by slow ramps (no overshoot, so each point sits on the rising
+  or the falling branch), each settled; the value is the mean of the last 100 ms (averages the PWM
+  ripple when it is switched on);
 * hysteresis: a slow triangle sweep; the width is the duty gap between the rising and the falling branch
   at the same pressure, averaged over pressure levels 0.1 .. 0.5 bar;
 * natural frequency and damping: least-squares fit of the unit-step response of
@@ -48,13 +49,18 @@ __all__ = [
 _DT_S = 1e-3
 
 
-def _hold(st: ActuatorStepper, t_s: float, duty_pct: float, n: int, n_avg: int) -> tuple[float, float, float]:
-    """Hold a duty for n steps; return (t_end, mean P_c over the last n_avg steps, mean p_s likewise)."""
+def _ramp_hold(st: ActuatorStepper, t_s: float, d_from: float, d_to: float, n_ramp: int, n_hold: int,
+               n_avg: int) -> tuple[float, float, float]:
+    """Ramp the duty linearly over n_ramp steps, hold n_hold steps; return (t_end, mean P_c and mean
+    solenoid pressure over the last n_avg steps)."""
+    for k in range(1, n_ramp + 1):
+        st.step(t_s, d_from + (d_to - d_from) * k / n_ramp)
+        t_s += st.dt_s
     acc = 0.0
     acc_s = 0.0
-    start_avg = n - n_avg
-    for k in range(n):
-        pc = st.step(t_s, duty_pct)
+    start_avg = n_hold - n_avg
+    for k in range(n_hold):
+        pc = st.step(t_s, d_to)
         t_s += st.dt_s
         if k >= start_avg:
             acc += pc
@@ -66,26 +72,29 @@ def steady_state_map(p: ActuatorParams, duties_pct: Sequence[float], settle_s: f
                      from_above: bool = False, return_solenoid: bool = False):
     """Steady-state P_c [bar] at each duty [%], every point approached from below (``from_above``: above).
 
-    The duties are visited in ascending order (descending with ``from_above``), each held ``settle_s``;
-    the first one starts from the settled initial state of a duty 3 % beyond it.  The value is the mean
-    of the last 100 ms of each hold.  Returned in the order of ``duties_pct``; with ``return_solenoid``
-    also the solenoid pressure [bar] as a second array.
+    The duties are visited in ascending order (descending with ``from_above``), starting from the
+    settled state 3 % beyond the first one.  Each point is reached by a linear duty ramp over the first
+    half of ``settle_s`` (a ramp, not a jump: a step would overshoot and reverse the spool friction, so
+    the point would not sit on the rising / falling branch) and held for the second half; the value is
+    the mean of the last 100 ms.  Returned in the order of ``duties_pct``; with ``return_solenoid`` the
+    solenoid pressure [bar] comes as a second array.
     """
     duties = np.asarray(duties_pct, dtype=float)
     order = np.argsort(-duties if from_above else duties, kind="stable")
     first = float(duties[order[0]])
-    if from_above:
-        x0 = actuator_initial_state(p, min(first + 3.0, 100.0))
-    else:
-        x0 = actuator_initial_state(p, max(first - 3.0, 0.0))
-    st = ActuatorStepper(p, _DT_S, x0=x0)
-    n = max(int(round(settle_s / _DT_S)), 1)
-    n_avg = min(100, n)
+    d_prev = min(first + 3.0, 100.0) if from_above else max(first - 3.0, 0.0)
+    st = ActuatorStepper(p, _DT_S, x0=actuator_initial_state(p, d_prev))
+    n = max(int(round(settle_s / _DT_S)), 2)
+    n_ramp = n // 2
+    n_hold = n - n_ramp
+    n_avg = min(100, n_hold)
     out = np.empty(len(duties))
     out_s = np.empty(len(duties))
     t = 0.0
     for k in order:
-        t, out[k], out_s[k] = _hold(st, t, float(duties[k]), n, n_avg)
+        d = float(duties[k])
+        t, out[k], out_s[k] = _ramp_hold(st, t, d_prev, d, n_ramp, n_hold, n_avg)
+        d_prev = d
     return (out, out_s) if return_solenoid else out
 
 

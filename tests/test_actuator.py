@@ -30,6 +30,7 @@ from plant_sim.actuator_check import (
     plot_characterisation,
     slope_breaks_pct,
     step_response,
+    steady_state_map,
 )
 
 NOMINAL = ActuatorParams()
@@ -100,8 +101,11 @@ def test_solenoid_pressure_spans_0_to_4_bar(char):
 def test_zero_pressure_within_2_pct_of_60(char):
     d, up, down = _map(char)
     assert abs(char["zero_pressure_duty_pct"] - 60.0) <= 2.0
-    k60 = int(np.argmin(abs(d - 60.0)))
-    assert abs(up[k60]) < 0.05 and abs(down[k60]) < 0.05
+    # each branch enters the 0 bar plateau (the overlap dead band) within 60 +- 2 %
+    k_up = int(np.argmax(up > -0.05))
+    k_down = int(np.nonzero(down > 0.05)[0][0]) - 1  # last duty of the falling branch at ~0 bar, from above
+    assert 58.0 <= d[k_up] <= 62.0
+    assert 58.0 <= d[k_down + 1] <= 62.0
 
 
 def test_map_monotone_above_60_and_negative_below(char):
@@ -122,16 +126,18 @@ def test_map_reaches_3_5_bar_near_full_duty(char):
 def test_map_slope_breaks_near_75_and_90_pct(char):
     d, up, _ = _map(char)
     breaks = char["slope_break_duties_pct"]
-    assert any(73.0 <= b <= 78.0 for b in breaks), breaks
-    assert any(88.0 <= b <= 92.0 for b in breaks), breaks
-    slope = np.diff(up)  # bar per % on the 1 % grid, slope[k] between d[k] and d[k+1]
-    below_75 = slope[(d[:-1] >= 66) & (d[:-1] < 74)].mean()
-    above_75 = slope[(d[:-1] >= 77) & (d[:-1] < 87)].mean()
-    assert above_75 < 0.8 * below_75
-    # nearly discontinuous at ~90 %: one 1 % step rises > 3x the neighbouring slope
-    k90 = int(np.argmax(slope[(d[:-1] >= 85) & (d[:-1] < 95)])) + int(np.argmax(d >= 85))
-    assert 88.0 <= d[k90] <= 92.0
-    assert slope[k90] > 3.0 * above_75
+    b75 = [b for b in breaks if 73.0 <= b <= 78.0]
+    b90 = [b for b in breaks if 88.0 <= b <= 92.0]
+    assert b75 and b90, breaks
+    slope = np.diff(up)  # bar per % on the 1 % grid: slope[k] between d[k] and d[k+1]
+    k = int(np.argmin(abs(d - b75[0])))
+    before, after = slope[k - 4:k - 1].mean(), slope[k + 1:k + 4].mean()
+    assert after < 0.8 * before  # the inner spring: a local slope drop of ~1/3
+    # nearly discontinuous at ~90 %: one 1 % step rises > 3x the slope just below it
+    k = int(np.argmax(slope * ((d[:-1] >= 85) & (d[:-1] < 95))))
+    assert 88.0 <= d[k] <= 92.0
+    assert slope[k] > 3.0 * slope[k - 4:k - 1].mean()
+    assert np.ptp(up[d >= 92.0]) < 0.01  # saturated above it: the solenoid valve stays latched
 
 
 def test_slope_breaks_pct_finds_a_kink():
@@ -147,21 +153,22 @@ def test_hysteresis_2_to_4_pct_wide_near_60(char):
     assert 2.0 <= char["hysteresis_width_pct"] <= 4.0
 
 
-def test_hysteresis_is_rate_independent():
-    """Dahl friction holds its force at rest: halving the sweep rate keeps the width (within 0.3 %)."""
-    w_fast = hysteresis_width_pct(*hysteresis_sweep(NOMINAL, 56.0, 68.0, 2.0))
-    w_slow = hysteresis_width_pct(*hysteresis_sweep(NOMINAL, 56.0, 68.0, 1.0))
-    assert w_slow > 2.0
-    assert abs(w_fast - w_slow) < 0.3
+def test_hysteresis_is_rate_and_amplitude_independent():
+    """Dahl friction holds its force at rest: the loop width depends neither on the sweep rate nor, once
+    the sweep reverses the friction fully, on its amplitude (within 0.2 % duty)."""
+    widths = [hysteresis_width_pct(*hysteresis_sweep(NOMINAL, lo, hi, rate))
+              for lo, hi, rate in ((54.0, 70.0, 2.0), (54.0, 70.0, 0.5), (45.0, 80.0, 1.0))]
+    assert min(widths) > 2.0
+    assert max(widths) - min(widths) < 0.2
 
 
 # --- dynamics ------------------------------------------------------------------------------------
 
 
 def test_step_response_natural_frequency_4_to_6_hz(char):
-    """Step 65 -> 72 % duty, least-squares 2nd-order fit: f_n ~ 4.9 Hz, zeta ~ 0.89 (stated)."""
+    """Step 65 -> 72 % duty, least-squares 2nd-order fit: f_n ~ 5.4 Hz, zeta ~ 0.65 (stated)."""
     assert 4.0 <= char["natural_frequency_hz"] <= 6.0
-    assert 0.75 <= char["damping_ratio"] <= 1.0
+    assert 0.5 <= char["damping_ratio"] <= 0.8
 
 
 def test_fit_second_order_recovers_a_known_system():
@@ -231,26 +238,36 @@ def test_ripple_off_output_is_smooth():
 
 
 def test_ripple_on_peak_to_peak_at_70_pct():
-    x0 = actuator_initial_state(NOMINAL, 70.0)
     p = dataclasses.replace(NOMINAL, pwm_ripple=True)
-    st = ActuatorStepper(p, 1e-3, x0=x0)
+    st = ActuatorStepper(p, 1e-3, x0=actuator_initial_state(NOMINAL, 70.0))
     y = np.array([st.step(k * 1e-3, 70.0) for k in range(2000)])[1000:]
     assert 0.05 <= np.ptp(y) <= 0.3
-    assert abs(np.mean(y) - actuator_output_bar(x0, NOMINAL)) < 0.2  # averaged model ~ switching mean
-    p_s = st.x[IDX_SOLENOID]
-    assert 0.0 <= p_s <= 4.2
+    assert 0.0 <= st.x[IDX_SOLENOID] <= 4.2
+
+
+def test_ripple_mean_close_to_averaged_model():
+    """Both approached from below the same way: the averaged model is the period mean of the switching
+    one within 0.1 bar at 70 % (dither removes the friction offset, the inner spring rectifies a bit)."""
+    p = dataclasses.replace(NOMINAL, pwm_ripple=True)
+    avg = steady_state_map(NOMINAL, [70.0], settle_s=1.0)[0]
+    rip = steady_state_map(p, [70.0], settle_s=1.0)[0]
+    assert abs(rip - avg) < 0.1
 
 
 # --- temperature -----------------------------------------------------------------------------------
 
 
-def test_oil_temperature_changes_the_step_response():
+def test_oil_temperature_changes_time_constant_and_gain():
+    cold = ActuatorParams(oil_temp_degC=20.0)
     t, y80 = step_response(NOMINAL, 65.0, 72.0, 1.5)
-    _, y20 = step_response(ActuatorParams(oil_temp_degC=20.0), 65.0, 72.0, 1.5)
+    _, y20 = step_response(cold, 65.0, 72.0, 1.5)
     f80, _ = fit_second_order(t, y80)
     f20, _ = fit_second_order(t, y20)
-    assert f20 < 0.7 * f80  # cold oil: the dashpot is ~7x more viscous
-    assert abs(y20[-1] - y80[-1]) > 0.03  # and the gain (leak flows) changes
+    assert f20 < 0.85 * f80  # cold oil: dashpot ~7x more viscous (friction keeps part of the speed)
+    # gain: less leak flow at 20 degC, so less spool travel and droop (the inner spring engages later)
+    p80 = steady_state_map(NOMINAL, [85.0], settle_s=1.0)[0]
+    p20 = steady_state_map(cold, [85.0], settle_s=1.0)[0]
+    assert p20 - p80 > 0.3
 
 
 # --- outputs ---------------------------------------------------------------------------------------

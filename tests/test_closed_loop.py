@@ -74,3 +74,15 @@ def test_fail_safe_opens_clutch_without_plant_frames():
         bus.shutdown()
     assert all(r[3] == 0.0 for r in rows)  # duty_pct
     assert all(r[14] == 0 for r in rows)   # mode Open
+
+
+def test_estimates_do_not_depend_on_the_bench_truth_frame():
+    """The TCU never feeds the bench pressure frame to control or estimation: identical estimates without it."""
+    scenario = scenario_from_mapping({"name": "no-truth", "duration_s": 3.0,
+                                      "target_slip_rpm": [[0, 60], [1.5, 60], [1.51, 40]]}, "<test>")
+    with_truth = run_lockstep(CFG, scenario, None).tcu.rows
+    without = run_lockstep(CFG, scenario, None, plant_bench_frame=False).tcu.rows
+    a, b = np.asarray(with_truth, dtype=float), np.asarray(without, dtype=float)
+    assert np.isnan(b[:, 4]).all() and np.isfinite(a[5:, 4]).all()  # pressure_true_bar column
+    for col in (1, 3, 5, 6, 7):  # slip, duty, robust, predictor, Luenberger
+        assert np.array_equal(a[:, col], b[:, col])

@@ -1,0 +1,55 @@
+"""The command line: exit codes, one-line errors without traceback, the run-directory contract."""
+import json
+
+import numpy as np
+import pytest
+
+from hil.cli import main
+from hil.recorder import read_signals_csv
+
+
+def test_lockstep_run_writes_contract_files(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "--lockstep", "--duration", "3", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("scenario", "mode", "bus", "duration_s", "cycles", "pressure_error_bar", "slip_error_rpm",
+                "timing", "frames"):
+        assert key in summary
+    assert summary["cycles"] == 300 and summary["duration_s"] == 3.0
+    assert set(summary["timing"]["period_us"]) == {"p50", "p99", "max"}
+    assert set(summary["frames"]) >= {"tx", "rx", "rejected", "rejected_by_reason"}
+    signals = read_signals_csv(str(out / "signals.csv"))
+    assert signals["t_s"].size == 300
+    assert np.isfinite(signals["pressure_est_bar"]).all()
+    assert "results in" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["run", "--lockstep", "--scenario", "nope"], "scenario 'nope': no such file or name"),
+    (["run", "--lockstep", "--duration", "-1"], "--duration must be > 0"),
+    (["run", "--lockstep", "--bus", "vcan0"], "--lockstep runs both nodes on python-can virtual buses"),
+    (["run", "--bus", "kafka"], "--bus: 'kafka' is not virtual, remote or a SocketCAN channel"),
+    (["run", "--bus", "remote", "--remote-url", "ws://10.0.0.1:1234", "--duration", "1"],
+     "only serves on loopback"),
+    (["run", "--lockstep", "--frobnicate"], "unrecognized arguments: --frobnicate"),
+])
+def test_bad_input_is_one_line_exit_2(argv, fragment, capsys, tmp_path):
+    code = main([*argv, "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("error: ") and fragment in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_bad_config_key_names_file_and_key(tmp_path, capsys):
+    bad = tmp_path / "bench.yaml"
+    bad.write_text("controller:\n  kp_bar_per_rpm: -3\n")
+    assert main(["run", "--lockstep", "--config", str(bad), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"error: {bad}: controller.kp_bar_per_rpm: -3.0 outside [0.0, 1.0]\n"
+    assert not (tmp_path / "r").exists()  # nothing half-written
+
+
+def test_debug_shows_traceback(tmp_path):
+    with pytest.raises(Exception, match="no such file or name"):
+        main(["--debug", "run", "--lockstep", "--scenario", "nope", "--out", str(tmp_path / "x")])
