@@ -9,7 +9,7 @@ import dataclasses
 from plant_sim.model import Plant, PlantInputs, PlantParams
 from plant_sim.node import PlantNode
 from tcu_emulator.actuator_model import IdentifiedActuator, Predictor, load_actuator_model
-from tcu_emulator.controller import SlipController
+from tcu_emulator.controller import PressureLoop, SlipController
 from tcu_emulator.drivetrain_model import DrivetrainModel
 from tcu_emulator.node import TcuNode
 
@@ -66,7 +66,8 @@ def build_tcu_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=N
     node = TcuNode(bus, codec, cfg.tcu, drivetrain, model, SlipController(cfg.controller),
                    Predictor(model, "hammerstein") if model is not None else None, scenario.target_slip(), observer=observer,
                    luenberger=luenberger, duty_schedule=duty_schedule, frame_log=frame_log,
-                   initial_pressure_error_bar=scenario.tcu.initial_pressure_error_bar)
+                   initial_pressure_error_bar=scenario.tcu.initial_pressure_error_bar,
+                   pressure_loop=PressureLoop(cfg.controller) if cfg.controller.cascade else None)
     return node
 
 

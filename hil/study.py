@@ -3,7 +3,8 @@
 Per scenario the estimators' errors against the bench truth: MSE of the robust observer, the Luenberger
 observer (eta = 0) and the pure predictor over the samples after the first second, their ratio, the
 fraction of samples within 0.1 bar, and the convergence time (first time after which the robust
-observer's |error| stays <= 0.1 bar for 0.5 s).
+observer's |error| stays <= 0.1 bar for 0.5 s). Each scenario also runs with the cascade slip controller
+(inner loop on the estimated pressure) to compare slip tracking (``slip_rms_rpm`` vs ``slip_rms_rpm_cascade``).
 """
 from __future__ import annotations
 
@@ -80,6 +81,10 @@ def run_paper(args) -> int:
         rows = run_lockstep(cfg, scenario, run_dir).tcu.rows
         m = estimator_metrics(rows, cfg.tcu.cycle_s)
         m["slip_rms_rpm"] = _slip_rms(rows)
+        cascade_cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, cascade=True))
+        cascade_rows = run_lockstep(cascade_cfg, scenario, None).tcu.rows
+        m["slip_rms_rpm_cascade"] = _slip_rms(cascade_rows)
+        m["mse_observer_cascade"] = estimator_metrics(cascade_rows, cfg.tcu.cycle_s)["mse_observer"]
         results[scenario.name] = m
         traces[scenario.name] = np.asarray(rows, dtype=float)
     study = {"scenarios": results, "settle_s": SETTLE_S,
@@ -111,11 +116,11 @@ def _fmt(x, spec):
 
 def _print_table(results: dict, acceptance: dict) -> None:
     print(f"{'scenario':<20} {'MSE obs':>9} {'MSE luen':>9} {'MSE pred':>9} {'obs/pred':>9} "
-          f"{'<=0.1bar':>9} {'conv s':>7} {'slip rms':>9}")
+          f"{'<=0.1bar':>9} {'conv s':>7} {'slip rms':>9} {'cascade':>8}")
     for name, m in results.items():
         print(f"{name:<20} {m['mse_observer']:9.5f} {m['mse_luenberger']:9.5f} {m['mse_predictor']:9.5f} "
               f"{_fmt(m['ratio_observer_predictor'], '9.3f')} {m['frac_within_0p1_bar']:9.3f} "
-              f"{_fmt(m['convergence_s'], '7.2f')} {m['slip_rms_rpm']:9.2f}")
+              f"{_fmt(m['convergence_s'], '7.2f')} {m['slip_rms_rpm']:9.2f} {m['slip_rms_rpm_cascade']:8.2f}")
     print("paper (combined): observer/predictor MSE ~0.63; acceptance: " +
           ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in acceptance.items()))
 

@@ -357,6 +357,8 @@ class _Consts:
         self.g_conv = p.converter_leak_lpm_per_bar * lpm / mu_ratio
         self.g_eng = p.engage_drain_lpm_per_bar * lpm / mu_ratio
         self.g_dis = p.disengage_drain_lpm_per_bar * lpm / mu_ratio
+        # supply pressure for the PWM-average tables: setpoint minus the typical droop (the modulator
+        # settles at 4.02-4.04 bar with the nominal demand)
         self.p_mod_nominal = p.modulator_setpoint_bar - 0.4 * p.modulator_band_bar
         tabs = _pwm_tables(p.pwm_carrier_hz, p.supply_voltage_V, p.coil_resistance_ohm, self.l_h,
                            p.pull_in_current_A, p.drop_out_current_A, self.travel_s, self.ov_in, self.ov_ex,

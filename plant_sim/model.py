@@ -134,10 +134,11 @@ class Plant:
         self.inputs.gear = gear
 
     # -- one fixed step ---------------------------------------------------------------------------
-    def _slip_derivs(self, w_e, w_t, t_e, request, t_l_turbine, cap, damping):
+    def _slip_derivs(self, w_e, w_t, t_e, request, t_l_turbine, friction_nm, damping):
+        """Slipping-phase derivatives; ``friction_nm`` = capacity x the slip direction at the step start
+        (held over the step so RK4's stages never see the friction flip sign at zero slip)."""
         t_p, t_t = self.parts.converter.torques(w_e, w_t)
-        slip = w_e - w_t
-        t_c = damping * slip + (cap if slip > 0 else (-cap if slip < 0 else 0.0))
+        t_c = damping * (w_e - w_t) + friction_nm
         tau = self.params.engine.torque_lag_s
         return ((t_e - t_p - t_c) / self.parts.i_e, (t_t + t_c - t_l_turbine) / self.parts.i_v,
                 (request - t_e) / tau)
@@ -177,8 +178,15 @@ class Plant:
                 self.t_e = t_e + h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
                 self.t_s += h
                 return
-            self.locked = False  # break-away: slip in the direction of the torque the clutch could not hold
+            self.locked = False
         d = self._slip_derivs
+        old_slip = w_e - w_t
+        if old_slip == 0.0:  # just broke away: slip in the direction of the torque the clutch could not hold
+            hold, _ = self._hold_torque_nm(w_e, t_e, t_l_turbine)
+            direction = 1.0 if hold > 0.0 else -1.0
+        else:
+            direction = 1.0 if old_slip > 0.0 else -1.0
+        cap = direction * cap
         k1 = d(w_e, w_t, t_e, request, t_l_turbine, cap, damping)
         k2 = d(w_e + 0.5 * h * k1[0], w_t + 0.5 * h * k1[1], t_e + 0.5 * h * k1[2], request, t_l_turbine, cap, damping)
         k3 = d(w_e + 0.5 * h * k2[0], w_t + 0.5 * h * k2[1], t_e + 0.5 * h * k2[2], request, t_l_turbine, cap, damping)
@@ -186,13 +194,13 @@ class Plant:
         new_w_e = w_e + h / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
         new_w_t = w_t + h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
         self.t_e = t_e + h / 6.0 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-        old_slip, new_slip = w_e - w_t, new_w_e - new_w_t
-        if old_slip == 0.0 or old_slip * new_slip < 0.0:
+        new_slip = new_w_e - new_w_t
+        if new_slip * direction <= 0.0:
             # slip reached zero inside the step: stick if the clutch can hold the common motion
             i_e, i_v = self.parts.i_e, self.parts.i_v
             w = (i_e * new_w_e + i_v * new_w_t) / (i_e + i_v)  # momentum-conserving lock-up
             hold, _ = self._hold_torque_nm(w, self.t_e, t_l_turbine)
-            if abs(hold) <= cap * p.clutch.static_friction_ratio:
+            if abs(hold) <= abs(cap) * p.clutch.static_friction_ratio:
                 new_w_e = new_w_t = w
                 self.locked = True
                 self.lock_events += 1

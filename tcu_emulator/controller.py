@@ -16,6 +16,11 @@ class SlipControllerParams:
     pressure_min_bar: float = field(default=-1.0, metadata={"min": -5.0, "max": 0.0})
     pressure_max_bar: float = field(default=4.0, metadata={"min": 0.0, "max": 10.0})
     feedforward: bool = True
+    # cascade (paper's "precise feedback control"): an inner PI closes on the *estimated* pressure
+    cascade: bool = False
+    inner_kp: float = field(default=0.3, metadata={"min": 0.0, "max": 10.0})        # bar per bar
+    inner_ki_per_s: float = field(default=4.0, metadata={"min": 0.0, "max": 100.0})  # bar per bar s
+    inner_correction_max_bar: float = field(default=1.0, metadata={"min": 0.0, "max": 5.0})
 
 
 class SlipController:
@@ -39,3 +44,24 @@ class SlipController:
             self.integral_bar = candidate  # integrate only while not saturated (anti-windup)
         demand = ff + p.kp_bar_per_rpm * error + self.integral_bar
         return min(max(demand, p.pressure_min_bar), p.pressure_max_bar)
+
+
+class PressureLoop:
+    """Inner loop of the cascade: corrects the pressure set point fed to the inverse static map so that
+    the *estimated* pressure follows the demand. ``step(demand_bar, estimate_bar, dt_s) -> set point (bar)``.
+    """
+
+    def __init__(self, p: SlipControllerParams):
+        self.p = p
+        self.integral_bar = 0.0
+
+    def reset(self) -> None:
+        self.integral_bar = 0.0
+
+    def step(self, demand_bar: float, estimate_bar: float, dt_s: float) -> float:
+        p = self.p
+        error = demand_bar - estimate_bar
+        limit = p.inner_correction_max_bar
+        self.integral_bar = min(max(self.integral_bar + p.inner_ki_per_s * error * dt_s, -limit), limit)
+        correction = min(max(p.inner_kp * error + self.integral_bar, -limit), limit)
+        return demand_bar + correction

@@ -101,12 +101,14 @@ class TcuNode:
 
     def __init__(self, bus: can.BusABC, codec, params: TcuParams, drivetrain, actuator_model, controller,
                  predictor, target_slip_rpm, observer=None, luenberger=None, duty_schedule=None,
-                 frame_log: can.Listener | None = None, initial_pressure_error_bar: float = 0.0):
+                 frame_log: can.Listener | None = None, initial_pressure_error_bar: float = 0.0,
+                 pressure_loop=None):
         self.bus = bus
         self.params = params
         self.drivetrain = drivetrain
         self.model = actuator_model
         self.controller = controller
+        self.pressure_loop = pressure_loop
         self.predictor = predictor
         self.observer = observer
         self.luenberger = luenberger
@@ -185,6 +187,8 @@ class TcuNode:
             # fail-safe: open the clutch (duty 0) until speeds and torque are fresh again
             self.mode, duty = MODE_OPEN, 0.0
             self.controller.reset()
+            if self.pressure_loop is not None:
+                self.pressure_loop.reset()
         elif self.duty_schedule is not None:
             self.mode = MODE_IDENTIFICATION
             schedule = self.duty_schedule
@@ -196,7 +200,11 @@ class TcuNode:
             ff = self.drivetrain.feedforward_pressure_bar(w_t + target * RADPS_PER_RPM, w_t,
                                                           inputs.engine_torque_est_nm, speed_mps, inputs.gear)
             demand = self.controller.step(target, inputs.slip_rpm, ff, p.cycle_s)
-            duty = self.inverse_map.duty_pct(demand)
+            setpoint = demand
+            if self.pressure_loop is not None and self.estimating:
+                # estimate of the previous cycle: this cycle's needs this cycle's duty
+                setpoint = self.pressure_loop.step(demand, self.pressure_est_bar, p.cycle_s)
+            duty = self.inverse_map.duty_pct(setpoint)
         duty = min(max(duty, p.duty_min_pct), p.duty_max_pct)
         self.duty_pct = duty
 

@@ -277,7 +277,9 @@ def test_characterise_keys_and_plot(char, tmp_path):
     for key in ("zero_pressure_duty_pct", "hysteresis_width_pct", "natural_frequency_hz", "damping_ratio",
                 "max_pressure_bar"):
         assert isinstance(char[key], float)
-    assert len(char["map_duty_pct"]) == len(char["map_pressure_up_bar"]) == len(char["map_pressure_down_bar"]) == 101
+    for key in ("map_duty_pct", "map_pressure_up_bar", "map_pressure_down_bar"):
+        assert len(char[key]) == 101 and all(isinstance(v, float) for v in char[key])
+    assert char["map_duty_pct"][0] == 0.0 and char["map_duty_pct"][-1] == 100.0
     png = tmp_path / "actuator.png"
     plot_characterisation(char, str(png))
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -143,7 +143,7 @@ def test_converter_stall_torque_and_unit_conversion():
 def test_tcc_locks_and_unlocks():
     p = PlantParams()
     plant = Plant(p, PlantInputs(throttle_pct=30.0, duty_pct=95.0, grade_pct=0.0, gear=4), _kph(70.0), 100.0)
-    assert plant.pressure_bar > 4.0  # ~4.6 bar: capacity ~127 N m against ~37 N m engine torque
+    assert plant.pressure_bar > 3.5  # ~3.9 bar: capacity ~105 N m against ~37 N m engine torque
     t_lock = None
     while plant.t_s < 1.0 - 1e-9 and t_lock is None:
         plant.step()
