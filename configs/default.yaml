@@ -55,3 +55,7 @@ variations:
   mu_high: {plant: {clutch: {friction_coefficient: 0.15}}}
   damping_low: {plant: {clutch: {damping_nms_per_rad: 0.5}}}
   damping_high: {plant: {clutch: {damping_nms_per_rad: 2.0}}}
+  hot_oil: {plant: {actuator: {oil_temp_degC: 120.0}}}           # thinner oil: faster, lower gain at high duty
+  cold_oil: {plant: {actuator: {oil_temp_degC: 20.0}}}
+  pwm_ripple: {plant: {actuator: {pwm_ripple: true}}}             # coil sees the on/off 50 Hz PWM
+  torque_error: {plant: {engine: {estimate_random_nm: 10.0}}}     # ECU estimate +-10 N m uniform
