@@ -137,7 +137,8 @@ def print_summary(summary: dict, out: str) -> None:
           f"period p50/p99/max {tm['period_us']['p50']:.0f}/{tm['period_us']['p99']:.0f}/"
           f"{tm['period_us']['max']:.0f} us  deadline misses {tm['deadline_misses']}")
     print(f"frames tx {fr['tx']} rx {fr['rx']} rejected {fr['rejected']}  lost {fr.get('lost', 0)}")
-    print(f"slip error rms {fmt(se['rms'], '.1f')} rpm (after {se.get('from_s', 0)} s)  "
+    print(f"slip error rms {fmt(se['rms'], '.1f')} rpm (after {se.get('from_s', 0)} s), steady "
+          f"{fmt(se.get('steady_rms'), '.2f')} rpm ({se.get('steady_after_step_s', 0)} s after a target change)  "
           f"pressure error rms {fmt(pe['rms'])} bar, max {fmt(pe['max_abs'])} bar")
     print(f"results in {out}/ (summary.json, signals.csv, can.blf)")
 

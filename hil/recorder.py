@@ -11,7 +11,8 @@ import numpy as np
 
 from tcu_emulator.node import MODE_SLIP_CONTROL, SIGNAL_COLUMNS
 
-SLIP_SETTLE_S = 2.0
+SLIP_SETTLE_S = 2.0  # slip error statistics exclude the first seconds (start-up transient)
+STEADY_AFTER_STEP_S = 3.0  # "steady" slip error: samples whose target has not changed for this long
 CAN_LOG_FILE = "can.blf"
 
 
@@ -74,12 +75,19 @@ def error_statistics(rows: list[tuple]) -> dict:
         pressure[key] = {"rms": _rms(err), "max_abs": _max_abs(err)}
     in_control = (col["mode"] == MODE_SLIP_CONTROL) & (col["t_s"] >= col["t_s"][0] + SLIP_SETTLE_S)
     slip_err = (col["slip_rpm"] - col["target_slip_rpm"])[in_control]
+    target = col["target_slip_rpm"]
+    t = col["t_s"]
+    last_change = np.maximum.accumulate(np.where(np.r_[True, np.abs(np.diff(target)) > 1e-9], t, -np.inf))
+    steady = in_control & (t - last_change >= STEADY_AFTER_STEP_S)
+    steady_err = (col["slip_rpm"] - target)[steady]
     return {
         "pressure_error_bar": {**pressure["est"], "samples": int(have_truth.sum()),
                                "predictor": pressure["pred"], "luenberger": pressure["luen"]},
         "slip_error_rpm": {"rms": _rms(slip_err), "max_abs": _max_abs(slip_err),
                            "mean": float(np.mean(slip_err)) if slip_err.size else None,
-                           "from_s": SLIP_SETTLE_S, "samples": int(slip_err.size)},
+                           "from_s": SLIP_SETTLE_S, "samples": int(slip_err.size),
+                           "steady_rms": _rms(steady_err), "steady_max_abs": _max_abs(steady_err),
+                           "steady_after_step_s": STEADY_AFTER_STEP_S, "steady_samples": int(steady_err.size)},
     }
 
 
