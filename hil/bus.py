@@ -91,7 +91,7 @@ class RemoteServer:
         self.log_path = log_path
         self.process: subprocess.Popen | None = None
 
-    def __enter__(self) -> "RemoteServer":
+    def __enter__(self) -> RemoteServer:
         self.start()
         return self
 
@@ -102,7 +102,8 @@ class RemoteServer:
         out = open(self.log_path, "wb") if self.log_path else subprocess.DEVNULL
         self.process = subprocess.Popen(
             [sys.executable, "-m", "can_remote", "-H", "127.0.0.1", "-p", str(self.port), "-i", "virtual",
-             "-c", self.channel, "-v"], stdout=out, stderr=subprocess.STDOUT)
+             "-c", self.channel, "-v"], stdout=out, stderr=subprocess.STDOUT,
+            start_new_session=True)  # Ctrl-C stops the nodes first; the server is stopped last, by us
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.process.poll() is not None:

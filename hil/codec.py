@@ -186,7 +186,7 @@ class Codec:
         self.specs = {m.name: _prepare(m) for m in database.messages}
 
     @classmethod
-    def from_dbc(cls, path: str = DEFAULT_DBC_PATH) -> "Codec":
+    def from_dbc(cls, path: str = DEFAULT_DBC_PATH) -> Codec:
         return cls(load_database(path))
 
     def spec(self, name: str) -> FrameSpec:

@@ -12,8 +12,14 @@ import math
 import yaml
 
 from tcu_emulator.observer import RobustObserver
-from tcu_emulator.observer_design import (ActuatorTF, MechanicalNominal, ObserverDesign, ObserverOptions,
-                                          UncertaintyRanges, design_observer)
+from tcu_emulator.observer_design import (
+    ActuatorTF,
+    MechanicalNominal,
+    ObserverDesign,
+    ObserverOptions,
+    UncertaintyRanges,
+    design_observer,
+)
 
 from .config import BenchConfig, ConfigError
 

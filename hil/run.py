@@ -17,6 +17,8 @@ import sys
 import time
 import uuid
 
+import can
+
 from tcu_emulator.scheduler import PeriodicScheduler, RealClock, SimClock, period_statistics_us
 
 from . import recorder
@@ -186,6 +188,7 @@ def run_tcu_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s:
     scheduler = PeriodicScheduler(period, clock)
     n_cycles = int(round(duration_s / period))
     t0 = None
+    failure = None
     _install_stop_handlers()
     try:
         while scheduler.index < n_cycles:
@@ -194,9 +197,14 @@ def run_tcu_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s:
             node.cycle(timing.due_s - t0, late=timing.missed_before > 0)
     except _Stop:
         pass
+    except (can.CanError, OSError) as exc:  # the bus went away: keep what was recorded, then report
+        failure = f"bus failed after {len(node.rows)} cycles: {exc}"
     finally:
         writer.stop()
-        bus.shutdown()
+        try:
+            bus.shutdown()
+        except (can.CanError, OSError):
+            pass
     recorder.write_signals_csv(os.path.join(out_dir, "signals.csv"), node.rows)
     stats = node.receiver.stats
     result = {"cycles": len(node.rows), "tx": node.tx_frames,
@@ -204,8 +212,10 @@ def run_tcu_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s:
                           "rejected_by_reason": dict(stats.rejected_by_reason)},
               "timing": {"period_us": period_statistics_us(scheduler.periods_us),
                          "deadline_misses": scheduler.deadline_misses, "clock": "monotonic"},
-              "errors": recorder.error_statistics(node.rows)}
+              "errors": recorder.error_statistics(node.rows), "failure": failure}
     recorder.write_json(os.path.join(out_dir, TCU_RESULT_FILE), result)
+    if failure:
+        raise RuntimeError(f"{failure} (signals.csv and can.blf in {out_dir} hold what was recorded)")
     return result
 
 
@@ -216,6 +226,30 @@ def node_command(role: str, bus_args: list[str], config_path: str | None, scenar
     if config_path:
         cmd += ["--config", config_path]
     return cmd
+
+
+def _wait_tcu(tcu: subprocess.Popen, timeout_s: float) -> bool:
+    """Wait for the TCU process; on Ctrl-C let it finish its files (it got SIGINT too). True if interrupted."""
+    try:
+        tcu.wait(timeout=timeout_s)
+        return False
+    except KeyboardInterrupt:
+        # a terminal's Ctrl-C reached the TCU too; signal it only if it is still running after a grace time
+        try:
+            tcu.wait(timeout=3.0)
+        except subprocess.TimeoutExpired:
+            tcu.send_signal(signal.SIGINT)
+            tcu.wait(timeout=30)
+        return True
+    except subprocess.TimeoutExpired:
+        tcu.kill()
+        tcu.wait()
+        raise RuntimeError(f"TCU process did not finish within {timeout_s:.0f} s") from None
+
+
+def rows_of(out_dir: str) -> list[str]:
+    with open(os.path.join(out_dir, "signals.csv"), encoding="utf-8") as fh:
+        return fh.readlines()[1:]
 
 
 def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: list[str],
@@ -243,9 +277,9 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
             if plant.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"plant process did not come up on the bus; see {out_dir}/plant.log")
             time.sleep(0.05)
-        tcu = subprocess.run(node_command("tcu", bus_args, config_path, scenario_arg, duration_s, out_dir)
-                             + ["--observer-design", design_path],
-                             stdout=tcu_log, stderr=subprocess.STDOUT, timeout=duration_s + 120.0)
+        tcu = subprocess.Popen(node_command("tcu", bus_args, config_path, scenario_arg, duration_s, out_dir)
+                               + ["--observer-design", design_path], stdout=tcu_log, stderr=subprocess.STDOUT)
+        interrupted = _wait_tcu(tcu, duration_s + 120.0)
     finally:
         if plant.poll() is None:
             plant.send_signal(signal.SIGTERM)
@@ -255,8 +289,10 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
             plant.kill()
         plant_log.close()
         tcu_log.close()
-    if tcu.returncode != 0:
+    if tcu.returncode != 0 and not (interrupted and os.path.exists(os.path.join(out_dir, TCU_RESULT_FILE))):
         raise RuntimeError(f"TCU process exited with {tcu.returncode}; see {out_dir}/tcu.log")
+    if interrupted:
+        duration_s = round(len(rows_of(out_dir)) * cfg.tcu.cycle_s, 2)
     with open(os.path.join(out_dir, TCU_RESULT_FILE)) as fh:
         tcu_result = json.load(fh)
     plant_path = os.path.join(out_dir, PLANT_RESULT_FILE)
@@ -281,6 +317,7 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
                    "rejected": sum(by_reason.values()), "rejected_by_reason": by_reason,
                    "lost": tcu_result["receive"]["lost"] + plant_result.get("receive", {}).get("lost", 0)},
         "plant": {"ticks": plant_result.get("ticks"), "timing": plant_result.get("timing")},
+        "interrupted": interrupted,
     }
     recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
     return summary

@@ -20,10 +20,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import actuator as act
-from .clutch import ClutchParams, clutch_capacity_nm, clutch_gain_nm_per_bar, effective_damping_nms_per_rad, \
-    slipping_torque_nm
-from .driveline import (GearboxParams, VehicleParams, overall_ratio, road_load_at_wheel_nm,
-                        turbine_speed_from_vehicle_radps, vehicle_inertia_at_turbine_kgm2)
+from .clutch import (
+    ClutchParams,
+    clutch_capacity_nm,
+    clutch_gain_nm_per_bar,
+    effective_damping_nms_per_rad,
+    slipping_torque_nm,
+)
+from .driveline import (
+    GearboxParams,
+    VehicleParams,
+    overall_ratio,
+    road_load_at_wheel_nm,
+    turbine_speed_from_vehicle_radps,
+    vehicle_inertia_at_turbine_kgm2,
+)
 from .engine import Engine, EngineParams
 from .torque_converter import RADPS_TO_RPM, TorqueConverter, TorqueConverterParams
 

@@ -29,8 +29,8 @@ from plant_sim.actuator_check import (
     hysteresis_width_pct,
     plot_characterisation,
     slope_breaks_pct,
-    step_response,
     steady_state_map,
+    step_response,
 )
 
 NOMINAL = ActuatorParams()

@@ -14,12 +14,17 @@ from scipy.optimize import brentq
 
 from plant_sim import actuator as act
 from plant_sim.clutch import ClutchParams, clutch_gain_nm_per_bar, slipping_torque_nm
-from plant_sim.driveline import (GearboxParams, VehicleParams, road_load_at_wheel_nm,
-                                 vehicle_inertia_at_turbine_kgm2)
+from plant_sim.driveline import GearboxParams, VehicleParams, road_load_at_wheel_nm, vehicle_inertia_at_turbine_kgm2
 from plant_sim.engine import Engine, EngineParams
 from plant_sim.model import Plant, PlantInputs, PlantParams, PlantParts, plant_rhs
-from plant_sim.torque_converter import (CAPACITY_K_RPM_PER_SQRT_LBFFT, LBFFT_TO_NM, SPEED_RATIO_GRID,
-                                        TORQUE_RATIO, TorqueConverter, TorqueConverterParams)
+from plant_sim.torque_converter import (
+    CAPACITY_K_RPM_PER_SQRT_LBFFT,
+    LBFFT_TO_NM,
+    SPEED_RATIO_GRID,
+    TORQUE_RATIO,
+    TorqueConverter,
+    TorqueConverterParams,
+)
 
 RPM = 60.0 / (2.0 * math.pi)  # rad/s -> rpm, written out independently of the plant module
 K_STALL = 186.0               # rpm / sqrt(N m), DESIGN.md default

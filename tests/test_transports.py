@@ -39,6 +39,7 @@ def test_two_processes_over_python_can_remote(tmp_path):
     assert {"PT_Speeds", "PT_EngineTorque", "BENCH_PressureTrue", "TCU_TccCommand"} <= names
     # the loop was closed across processes: the plant applied the TCU's duty (slip left its open-loop path)
     assert summary["slip_error_rpm"]["samples"] > 100
+    assert summary["slip_error_rpm"]["rms"] < 3.0  # holds the 80 rpm target in real time too
 
 
 @pytest.mark.socketcan
