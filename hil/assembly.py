@@ -59,15 +59,19 @@ def build_tcu_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=N
     if model is None and duty_schedule is None:
         model = load_tcu_actuator_model(cfg)
     drivetrain = DrivetrainModel(cfg.calibration)
+    if model is not None and abs(model.sample_time_s - cfg.tcu.cycle_s) > 1e-9:
+        raise ConfigError(f"{cfg.actuator_model_file}: sample_time_s {model.sample_time_s} s differs from the "
+                          f"TCU cycle tcu.cycle_s {cfg.tcu.cycle_s} s (identify at the TCU's rate)")
     if observers is None and model is not None:
         from .observer_setup import build_observers
         observers = build_observers(cfg, model, scenario.gear, observer_design_file or cfg.observer.design_file)
     observer, luenberger = observers or (None, None)
     node = TcuNode(bus, codec, cfg.tcu, drivetrain, model, SlipController(cfg.controller),
-                   Predictor(model, "hammerstein") if model is not None else None, scenario.target_slip(), observer=observer,
+                   Predictor(model, cfg.observer.model) if model is not None else None, scenario.target_slip(), observer=observer,
                    luenberger=luenberger, duty_schedule=duty_schedule, frame_log=frame_log,
                    initial_pressure_error_bar=scenario.tcu.initial_pressure_error_bar,
-                   pressure_loop=PressureLoop(cfg.controller) if cfg.controller.cascade else None)
+                   pressure_loop=PressureLoop(cfg.controller) if cfg.controller.cascade else None,
+                   model_kind=cfg.observer.model)
     return node
 
 

@@ -99,7 +99,14 @@ class RemoteServer:
         self.stop()
 
     def start(self, timeout_s: float = 10.0) -> None:
+        try:  # refuse a port someone else serves: we would silently join their bus
+            with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+                probe.bind(("127.0.0.1", self.port))
+        except OSError:
+            raise ConfigError(f"--remote-url: port {self.port} on 127.0.0.1 is in use (another bench or "
+                              "server?); pick another with --remote-url ws://127.0.0.1:PORT") from None
         out = open(self.log_path, "wb") if self.log_path else subprocess.DEVNULL
+        self._log = out if self.log_path else None
         self.process = subprocess.Popen(
             [sys.executable, "-m", "can_remote", "-H", "127.0.0.1", "-p", str(self.port), "-i", "virtual",
              "-c", self.channel, "-v"], stdout=out, stderr=subprocess.STDOUT,
@@ -111,9 +118,12 @@ class RemoteServer:
                                   f"(code {self.process.returncode}); is the port in use?")
             try:
                 with socket.create_connection(("127.0.0.1", self.port), timeout=0.2):
-                    return
+                    pass
             except OSError:
                 time.sleep(0.05)
+                continue
+            if self.process.poll() is None:
+                return
         self.stop()
         raise ConfigError(f"python-can-remote server on 127.0.0.1:{self.port} did not start in {timeout_s} s")
 
@@ -125,3 +135,6 @@ class RemoteServer:
             except subprocess.TimeoutExpired:
                 self.process.kill()
         self.process = None
+        if getattr(self, "_log", None) is not None:
+            self._log.close()
+            self._log = None

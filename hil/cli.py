@@ -8,7 +8,9 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
+import signal
 import sys
+import threading
 
 from .config import ConfigError, load_bench_config
 
@@ -58,9 +60,13 @@ def bus_config_from_args(args, base):
         return replace(cfg, interface=interface, channel=channel or cfg.channel, bitrate=bitrate)
     if channel:
         raise UsageError("-c/--channel needs -i/--interface (or use --bus)")
+    import can
     import can.util
 
-    found = can.util.load_config()  # python-can config files and CAN_INTERFACE / CAN_CHANNEL
+    try:
+        found = can.util.load_config()  # python-can config files and CAN_INTERFACE / CAN_CHANNEL
+    except (can.CanInterfaceNotImplementedError, ValueError):
+        found = {}
     if found.get("interface"):
         return replace(cfg, interface=found["interface"], channel=str(found.get("channel") or cfg.channel),
                        bitrate=int(found.get("bitrate") or cfg.bitrate))
@@ -109,8 +115,17 @@ def cmd_run(args) -> int:
 
         bus_cfg = bus_config_from_args(args, cfg.bus)
         if bus_cfg.interface == "virtual":
-            raise UsageError("python-can 'virtual' is in-process only: two processes cannot share it; "
-                             "use --lockstep, --bus remote or --bus vcan0")
+            raise UsageError("python-can 'virtual' is in-process only: two processes cannot share it "
+                             "(no bus given: use --lockstep, --bus remote, --bus vcan0 or -i/-c/-b)")
+        if bus_cfg.interface == "socketcan":
+            from .bus import interface_exists, socketcan_available
+
+            ok, why = socketcan_available()
+            if not ok:
+                raise UsageError(f"--bus {bus_cfg.channel}: {why}; use --bus remote")
+            if not interface_exists(bus_cfg.channel):
+                raise UsageError(f"--bus {bus_cfg.channel}: no such network interface "
+                                 f"(ip link add dev {bus_cfg.channel} type vcan; ip link set up {bus_cfg.channel})")
         child_args = bus_args_for_child(args, bus_cfg)
         if bus_cfg.interface == "remote":
             os.makedirs(out, exist_ok=True)
@@ -122,6 +137,10 @@ def cmd_run(args) -> int:
                                         scenario.duration_s, out)
         summary.setdefault("bus", bus_label(bus_cfg))
     print_summary(summary, out)
+    if summary.get("incomplete"):
+        print(f"error: the TCU stopped after {summary['cycles']} of {summary['expected_cycles']} cycles "
+              f"(see {out}/tcu.log)", file=sys.stderr)
+        return EXIT_CHECKS_FAILED
     return EXIT_OK
 
 
@@ -213,17 +232,29 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, or argparse's one-line usage error (exit 2)
         return int(exc.code or 0)
+    previous = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)  # a killed run stops like Ctrl-C
     try:
         return args.func(args)
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ConfigError, UsageError, ValueError, OSError, RuntimeError) as exc:
+    except (ConfigError, UsageError, ValueError, OSError) as exc:
         if args.debug:
             raise
         print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT if isinstance(exc, (ConfigError, UsageError, ValueError, OSError)) else \
-            EXIT_CHECKS_FAILED
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # a run that failed on its way: one line, the traceback only with --debug
+        if args.debug:
+            raise
+        print(f"error: {type(exc).__name__}: {exc} (run with --debug for the traceback)", file=sys.stderr)
+        return EXIT_CHECKS_FAILED
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _sigterm_as_interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":

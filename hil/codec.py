@@ -95,12 +95,29 @@ class FrameSender:
         self._values: dict[str, float] = {s.name: 0 for s in spec.message.signals}
         self._encode = spec.message.encode
         self._frame_id = spec.frame_id
+        # physical range of each signal, looked up once: values outside are clamped (and counted)
+        self._limits = {s.name: (s.minimum, s.maximum) for s in spec.message.signals
+                        if s.minimum is not None and s.maximum is not None}
+        self.saturated = 0
 
     def build(self, values: dict[str, float], timestamp_s: float = 0.0) -> can.Message:
-        """Encode ``values`` (physical units, DBC names) into a frame with counter and CRC."""
+        """Encode ``values`` (physical units, DBC names) into a frame with counter and CRC.
+
+        A value outside the DBC range is sent at the range limit, NaN as 0 (both counted in ``saturated``):
+        a diverging estimate must not stop the node.
+        """
         spec = self.spec
         merged = self._values
-        merged.update(values)
+        limits = self._limits
+        for name, value in values.items():
+            lo, hi = limits.get(name, (None, None))
+            if value != value:  # NaN
+                value = 0
+                self.saturated += 1
+            elif lo is not None and not lo <= value <= hi:
+                value = lo if value < lo else hi
+                self.saturated += 1
+            merged[name] = value
         if spec.data_ids is None:
             payload = self._encode(merged, scaling=True, strict=False)
         else:
@@ -112,6 +129,15 @@ class FrameSender:
             self.counter = (counter + 1) % COUNTER_MODULO
         return can.Message(arbitration_id=self._frame_id, data=payload, is_extended_id=False,
                            timestamp=timestamp_s)
+
+    def send(self, bus: can.BusABC, values: dict[str, float], timestamp_s: float,
+             log: can.Listener | None = None) -> can.Message:
+        """Build the frame, send it on ``bus`` and hand it to ``log`` (the bench's CAN log), if any."""
+        msg = self.build(values, timestamp_s)
+        bus.send(msg)
+        if log is not None:
+            log(msg)
+        return msg
 
 
 @dataclass

@@ -179,17 +179,50 @@ def _resolve(path: str, relative_to: str) -> str:
 
 
 def load_bench_config(path: str | None = None) -> BenchConfig:
-    """Load the bench configuration (defaults < ``path``)."""
-    path = path or DEFAULT_CONFIG_PATH
-    data = read_yaml(path)
-    variations = data.pop("variations", {}) or {}
-    if not isinstance(variations, dict):
-        raise ConfigError(f"{path}: variations: expected a mapping of name -> overrides")
-    cfg = build(BenchConfig, data, path)
-    for name, overrides in variations.items():
-        apply_variation(cfg.plant, overrides, f"{path} (variation {name})")  # check early
+    """The bench configuration: dataclass defaults < ``configs/default.yaml`` < ``path`` (if given).
+
+    A user file needs to name only what it changes; its keys are checked and errors name that file.
+    """
+    cfg, variations = _apply_file(BenchConfig(), {}, DEFAULT_CONFIG_PATH)
+    if path and os.path.abspath(path) != os.path.abspath(DEFAULT_CONFIG_PATH):
+        cfg, variations = _apply_file(cfg, variations, path)
+    _check_consistency(cfg, path or DEFAULT_CONFIG_PATH)
     model_file = _resolve(cfg.actuator_model_file, PROJECT_DIR)
-    return dataclasses.replace(cfg, variations=dict(variations), actuator_model_file=model_file)
+    return dataclasses.replace(cfg, variations=variations, actuator_model_file=model_file)
+
+
+def _apply_file(base: BenchConfig, variations: dict, path: str) -> tuple[BenchConfig, dict]:
+    data = read_yaml(path)
+    extra = data.pop("variations", {}) or {}
+    if not isinstance(extra, dict):
+        raise ConfigError(f"{path}: variations: expected a mapping of name -> overrides")
+    cfg = build(BenchConfig, data, path, base=base)
+    for name, overrides in extra.items():
+        apply_variation(cfg.plant, overrides, f"{path} (variation {name})")  # check early
+    return cfg, {**variations, **extra}
+
+
+def _check_consistency(cfg: BenchConfig, source: str) -> None:
+    """Cross-field checks that a single key's range cannot express."""
+    if cfg.tcu.duty_min_pct >= cfg.tcu.duty_max_pct:
+        raise ConfigError(f"{source}: tcu.duty_min_pct must be below tcu.duty_max_pct")
+    n_gears = len(cfg.plant.gearbox.ratios)
+    cal = cfg.calibration
+    for key in ("vehicle_inertia_by_gear_kgm2", "overall_ratio_by_gear"):
+        if len(getattr(cal, key)) != n_gears:
+            raise ConfigError(f"{source}: calibration.{key}: needs {n_gears} entries (one per gear)")
+    lengths = {len(cal.converter_speed_ratio), len(cal.converter_k_rpm_per_sqrt_nm), len(cal.converter_torque_ratio)}
+    if len(lengths) != 1 or 0 in lengths:
+        raise ConfigError(f"{source}: calibration.converter_*: the three converter tables need equal, non-zero lengths")
+    oc = cfg.observer
+    for key in ("damping_range_nms_per_rad", "friction_coefficient_range", "passenger_mass_range_kg"):
+        lo, hi = getattr(oc, key)
+        if not 0 <= lo <= hi:
+            raise ConfigError(f"{source}: observer.{key}: needs 0 <= low <= high, got [{lo}, {hi}]")
+    if oc.model not in ("hammerstein", "reduced"):
+        raise ConfigError(f"{source}: observer.model: {oc.model!r} is not hammerstein or reduced")
+    if abs(cfg.plant_node.period_s - cfg.tcu.cycle_s) > 1e-12:
+        raise ConfigError(f"{source}: plant_node.period_s must equal tcu.cycle_s (one CAN cycle)")
 
 
 def apply_variation(plant: PlantParams, overrides: dict, source: str) -> PlantParams:

@@ -4,11 +4,29 @@ Over the bus (default, lockstep): the TCU node in identification mode sends a mu
 on ``TCU_TccCommand``; the plant applies it; the bench frame ``BENCH_PressureTrue`` (a rig pressure sensor)
 gives the measured pressure. Each realisation is played twice: the first period lets transients die, the
 second is recorded. Realisation A (seed) is the fitting set, B (seed + 1) the validation set.
+
+Excitation (paper Sec. 3: 50 sines in 0-10 Hz, N = 1024 at 100 Hz, "various combinations of amplitudes"):
+by default the line amplitudes fall as ``f^-1/2`` (``--line-amplitudes pink``: power per line ~ 1/f) and
+the multisine is centred at ``--center`` 65 % with a peak deviation of 30 % (35-95 % duty, the actuator's
+whole 0-3.7 bar range), while the model offset ``u_off`` stays 60 %. Measured on this plant, the paper's
+flat 60 +- 30 % design puts 90 % of its power above 1 Hz, where the valve's response to large fast swings
+is 10-25 % below its steady-state map, and only 5 % of its samples above 75 % duty, so the models'
+static gains came out 0.5 bar low at 75 % and 0.9-1.1 bar low at 90 %; ``--line-amplitudes flat
+--center 60`` reproduces it.
+
+Steady state (``--static-from-staircase``, off by default): after the multisine the TCU plays an
+up-and-down duty staircase (``--staircase-range``, ``--staircase-step``; each level ramped in over 0.2 s,
+held 0.5 s in all, the last 0.2 s averaged), the measured steady-state map the paper's Fig. 5 compares
+with. The Hammerstein ``phi`` is then fitted to it and only the 2nd-order dynamics to the multisine, with
+unit static gain (``identification.fit_hammerstein_static``). Measured: exact at 75 / 90 %, but no better
+on the validation multisine nor over the 45-90 % map than the default one-experiment fit (its polynomial
+cannot follow the 60-63 % dead band), hence off.
 Offline: ``--from-csv FILE`` (columns ``t_s, duty_pct, pressure_bar``) fits recorded data, e.g. from a real
-bench; its second half is the validation set.
+bench; its second half is the validation set (no staircase: one-experiment fit).
 """
 from __future__ import annotations
 
+import argparse
 import os
 
 import numpy as np
@@ -21,16 +39,39 @@ MODEL_FILE = "model.yaml"
 DATA_FILE = "identification_data.csv"
 
 
+STAIRCASE_HOLD_S, STAIRCASE_RAMP_S, STAIRCASE_AVERAGE_S = 0.5, 0.2, 0.2
+
+
 def excitation_schedule(seed: int, n_samples: int, amplitude_pct: float, offset_pct: float,
-                        settle_samples: int) -> tuple[np.ndarray, slice, slice]:
+                        settle_samples: int, line_amplitudes: str = "flat") -> tuple[np.ndarray, slice, slice]:
     """Duty sequence: settle at the offset, A twice, B twice; the slices pick the recorded periods."""
-    a = ident.multisine(n_samples=n_samples, offset_pct=offset_pct, amplitude_pct=amplitude_pct, seed=seed)
-    b = ident.multisine(n_samples=n_samples, offset_pct=offset_pct, amplitude_pct=amplitude_pct, seed=seed + 1)
+    a = ident.multisine(n_samples=n_samples, offset_pct=offset_pct, amplitude_pct=amplitude_pct, seed=seed,
+                        line_amplitudes=line_amplitudes)
+    b = ident.multisine(n_samples=n_samples, offset_pct=offset_pct, amplitude_pct=amplitude_pct, seed=seed + 1,
+                        line_amplitudes=line_amplitudes)
     settle = np.full(settle_samples, offset_pct)
     schedule = np.concatenate([settle, a, a, b, b])
     fit = slice(settle_samples + n_samples, settle_samples + 2 * n_samples)
     val = slice(settle_samples + 3 * n_samples, settle_samples + 4 * n_samples)
     return schedule, fit, val
+
+
+def staircase_schedule(lo_pct: float, hi_pct: float, step_pct: float, cycle_s: float, start_pct: float,
+                       first_sample: int) -> tuple[np.ndarray, np.ndarray, list[slice], slice]:
+    """Up-and-down staircase appended at ``first_sample`` of the schedule, preceded by one hold at
+    ``lo - step`` (so the first level is approached from below).
+
+    Returns ``(duty, levels, windows, part)``: the duty to append, the levels, each level's averaging
+    window as a slice of the whole schedule, and the slice of the whole staircase.
+    """
+    hold = int(round(STAIRCASE_HOLD_S / cycle_s))
+    ramp = int(round(STAIRCASE_RAMP_S / cycle_s))
+    avg = int(round(STAIRCASE_AVERAGE_S / cycle_s))
+    levels = ident.staircase_levels(lo_pct, hi_pct, step_pct)
+    pre = max(lo_pct - step_pct, 0.0)
+    duty, windows = ident.staircase(np.concatenate([[pre], levels]), hold, ramp, avg, start_pct=start_pct)
+    shifted = [slice(first_sample + w.start, first_sample + w.stop) for w in windows[1:]]
+    return duty, levels, shifted, slice(first_sample, first_sample + duty.size)
 
 
 def record_over_bus(cfg, schedule: np.ndarray, scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -54,6 +95,16 @@ def run_identify(args) -> int:
     out = args.out
     os.makedirs(out, exist_ok=True)
     notes = []
+    center = args.offset if args.center is None else args.center
+    use_staircase = bool(args.static_from_staircase)
+    if use_staircase and args.from_csv:
+        raise ValueError("--static-from-staircase needs the bus (a CSV holds no staircase); "
+                         "drop it or use --no-static-from-staircase")
+    lo, hi = args.staircase_range
+    if use_staircase and not (0.0 <= lo < hi <= 100.0 and args.staircase_step > 0.0):
+        raise ValueError("--staircase-range needs 0 <= LO < HI <= 100 and --staircase-step > 0")
+    static_u = static_p = None
+    staircase_info = None
     if args.from_csv:
         t, u, p = ident.read_identification_csv(args.from_csv)
         dt = float(np.median(np.diff(t)))
@@ -63,21 +114,37 @@ def run_identify(args) -> int:
         map_u = map_p = None
     else:
         scenario = load_scenario(args.scenario)
-        schedule, fit, val = excitation_schedule(args.seed, args.samples, args.amplitude, args.offset,
-                                                 settle_samples=200)
+        schedule, fit, val = excitation_schedule(args.seed, args.samples, args.amplitude, center,
+                                                 settle_samples=200, line_amplitudes=args.line_amplitudes)
+        stair = None
+        if use_staircase:
+            duty, levels, windows, stair = staircase_schedule(lo, hi, args.staircase_step, cfg.tcu.cycle_s,
+                                                              float(schedule[-1]), schedule.size)
+            schedule = np.concatenate([schedule, duty])
         t, u, p = record_over_bus(cfg, schedule, scenario)
         dt = cfg.tcu.cycle_s
         fit_u, fit_p, val_u, val_p = u[fit], p[fit], u[val], p[val]
+        if use_staircase:
+            static_u, static_p = levels, ident.staircase_means(p, windows)
+            staircase_info = {"levels_pct": [float(x) for x in levels], "hold_s": STAIRCASE_HOLD_S,
+                              "ramp_s": STAIRCASE_RAMP_S, "average_s": STAIRCASE_AVERAGE_S,
+                              "order": "up then down, first level approached from below"}
         source = {"scenario": scenario.name, "bus": "lockstep virtual"}
-        ident_write_csv(os.path.join(out, DATA_FILE), t, u, p, fit, val)
+        ident_write_csv(os.path.join(out, DATA_FILE), t, u, p, fit, val, stair)
         plant_params = scenario_plant_params(cfg, scenario)
         map_u = np.arange(40.0, 100.1, 1.0)
         map_p = steady_state_map(plant_params.actuator, map_u)
     result = ident.identify(fit_u, fit_p, val_u, val_p, dt, na=args.na, nb=args.na,
-                            u_offset_pct=args.offset, poly_degrees=range(0, args.max_degree + 1))
-    extra = {"excitation": {"seed": args.seed, "n_samples": args.samples, "n_sines": 50, "band_hz": [0.0, 10.0],
-                            "offset_pct": args.offset, "amplitude_pct": args.amplitude, "phases": "random"},
-             "source": source}
+                            u_offset_pct=args.offset, poly_degrees=range(0, args.max_degree + 1),
+                            static_duty=static_u, static_pressure=static_p)
+    excitation = {"seed": args.seed, "n_samples": args.samples, "n_sines": 50, "band_hz": [0.0, 10.0],
+                  "offset_pct": center, "amplitude_pct": args.amplitude, "phases": "random",
+                  "line_amplitudes": args.line_amplitudes, "model_u_offset_pct": args.offset}
+    if args.from_csv:
+        excitation = {k: None for k in excitation} | {"source": "from CSV: recorded excitation, design unknown"}
+    if staircase_info is not None:
+        excitation["staircase"] = staircase_info
+    extra = {"excitation": excitation, "source": source}
     steady = None
     if map_u is not None:
         steady = ident.steady_state_comparison(result, map_u, map_p)
@@ -102,10 +169,12 @@ def _errors_at(steady: dict, duties) -> dict:
     return out
 
 
-def ident_write_csv(path, t, u, p, fit: slice, val: slice) -> None:
+def ident_write_csv(path, t, u, p, fit: slice, val: slice, staircase: slice | None = None) -> None:
     role = np.full(len(t), "settle", dtype=object)
     role[fit] = "fit"
     role[val] = "validation"
+    if staircase is not None:
+        role[staircase] = "staircase"
     with open(path, "w", encoding="utf-8") as fh:
         fh.write("t_s,duty_pct,pressure_bar,set\n")
         for ti, ui, pi, ri in zip(t, u, p, role):
@@ -123,8 +192,18 @@ def _print(result, steady, path, notes) -> None:
     print(f"reduced 2nd order: {result.reduced.natural_frequency_hz:.2f} Hz, damping {result.reduced.damping:.3f}; "
           f"Hammerstein: {result.hammerstein_natural_frequency_hz:.2f} Hz, damping {result.hammerstein_damping:.3f}, "
           f"phi degree {result.hammerstein.degree}")
+    if result.static_experiment is not None:
+        se = result.static_experiment
+        print(f"phi from the staircase ({len(se['duty_pct'])} steady-state points, "
+              f"{min(se['duty_pct']):g}-{max(se['duty_pct']):g} %): rms residual {se['rms_residual_bar']:.3f} bar")
     if steady is not None:
         print("steady-state map MSE vs plant (bar^2): " + ", ".join(f"{k} {v:.4f}" for k, v in steady["mse"].items()))
+        sel = (steady["duty_pct"] >= 45.0) & (steady["duty_pct"] <= 90.0)
+        print("  over 45-90 %: " + ", ".join(
+            f"{k} {np.mean((steady[k][sel] - steady['measured_bar'][sel]) ** 2):.4f}"
+            for k in ("arx10", "reduced", "hammerstein")))
+        for d, errs in _errors_at(steady, (75.0, 90.0)).items():
+            print(f"  model - plant at {d} % duty (bar): " + ", ".join(f"{k} {v:+.3f}" for k, v in errs.items()))
     for note in list(result.notes) + notes:
         print(f"note: {note}")
 
@@ -150,6 +229,9 @@ def _plot(result, steady, fit_u, fit_p, val_u, val_p, path) -> None:
         axes[2].plot(steady["duty_pct"], steady["measured_bar"], "k", label="plant steady-state map")
         for name in ("arx10", "reduced", "hammerstein"):
             axes[2].plot(steady["duty_pct"], steady[name], label=name)
+        if result.static_experiment is not None:
+            se = result.static_experiment
+            axes[2].plot(se["duty_pct"], se["pressure_bar"], "k.", label="staircase (measured)")
         axes[2].set_xlabel("duty [%]"); axes[2].set_ylabel("P_c [bar]"); axes[2].legend(); axes[2].grid(True)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -164,8 +246,18 @@ def add_subparser(subparsers) -> None:
     p.add_argument("--scenario", default="identification")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--samples", type=int, default=1024)
-    p.add_argument("--amplitude", type=float, default=30.0, help="multisine amplitude around the offset (%% duty)")
-    p.add_argument("--offset", type=float, default=60.0, help="duty offset u_off (%%)")
+    p.add_argument("--amplitude", type=float, default=30.0, help="multisine peak deviation from its centre (%% duty)")
+    p.add_argument("--offset", type=float, default=60.0, help="model duty offset u_off (%%)")
+    p.add_argument("--center", type=float, default=65.0,
+                   help="multisine centre (%% duty; default 65: 35-95 %% with the default amplitude)")
+    p.add_argument("--line-amplitudes", choices=("flat", "random", "pink"), default="pink",
+                   help="multisine line amplitudes: pink = f^-1/2 (default), flat, random in [0.5, 1]")
+    p.add_argument("--static-from-staircase", action=argparse.BooleanOptionalAction, default=False,
+                   help="also play a steady-state duty staircase; fit phi to it and only the dynamics to "
+                        "the multisine (over the bus only; default off)")
+    p.add_argument("--staircase-range", type=float, nargs=2, default=(40.0, 90.0), metavar=("LO", "HI"),
+                   help="staircase duty range (%%, default 40 90)")
+    p.add_argument("--staircase-step", type=float, default=2.5, help="staircase duty step (%%, default 2.5)")
     p.add_argument("--na", type=int, default=10, help="ARX orders na = nb")
     p.add_argument("--max-degree", type=int, default=4, help="highest Hammerstein polynomial degree tried")
     p.set_defaults(func=run_identify)

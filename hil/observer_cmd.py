@@ -26,7 +26,7 @@ def run_design(args) -> int:
     b1, b2, a1, a2, d = model.continuous(cfg.observer.model)
     print(f"actuator ({cfg.observer.model}): G(s) = ({b1:.4g} s + {b2:.4g}) / (s^2 + {a1:.4g} s + {a2:.4g}) + {d:.3g}")
     for gear, des in designs.items():
-        eig = np.sort_complex(des.eigenvalues())
+        eig = np.sort_complex(np.asarray(des.eigenvalues))
         bounds = des.ultimate_bounds()
         print(f"gear {gear}: alpha {des.alpha_per_s:.3f} 1/s, beta {des.beta_radps2_per_bar:.2f} rad/s^2/bar, "
               f"rho {des.rho_radps2:.1f} rad/s^2, eta {des.eta:.4g}, eps {des.eps_radps} rad/s")

@@ -35,9 +35,9 @@ def run_plant_check(args) -> int:
     print(f"hysteresis width        {result['hysteresis_width_pct']:.2f} % duty")
     print(f"natural frequency       {result['natural_frequency_hz']:.2f} Hz, damping ratio {result['damping_ratio']:.3f}")
     print(f"max pressure            {result['max_pressure_bar']:.2f} bar")
-    for key in ("slope_breaks_pct", "solenoid_pressure_range_bar"):
-        if key in result:
-            print(f"{key:<23} {result[key]}")
+    print(f"slope breaks            {result['slope_break_duties_pct']} % duty")
+    print(f"solenoid pressure       {result['solenoid_pressure_min_bar']:.2f} .. "
+          f"{result['solenoid_pressure_max_bar']:.2f} bar")
     print("steady-state map (duty %: up / down bar):")
     duty, up, down = result["map_duty_pct"], result["map_pressure_up_bar"], result["map_pressure_down_bar"]
     for i in range(0, len(duty), 5):

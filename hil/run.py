@@ -291,6 +291,7 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
         tcu_log.close()
     if tcu.returncode != 0 and not (interrupted and os.path.exists(os.path.join(out_dir, TCU_RESULT_FILE))):
         raise RuntimeError(f"TCU process exited with {tcu.returncode}; see {out_dir}/tcu.log")
+    expected_cycles = int(round(duration_s / cfg.tcu.cycle_s))
     if interrupted:
         duration_s = round(len(rows_of(out_dir)) * cfg.tcu.cycle_s, 2)
     with open(os.path.join(out_dir, TCU_RESULT_FILE)) as fh:
@@ -318,6 +319,8 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
                    "lost": tcu_result["receive"]["lost"] + plant_result.get("receive", {}).get("lost", 0)},
         "plant": {"ticks": plant_result.get("ticks"), "timing": plant_result.get("timing")},
         "interrupted": interrupted,
+        "expected_cycles": expected_cycles,
+        "incomplete": (not interrupted) and int(rows["t_s"].size) < expected_cycles - 1,
     }
     recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
     return summary

@@ -95,7 +95,7 @@ def run_paper(args) -> int:
     recorder.write_json(os.path.join(args.out, "study.json"), study)
     _print_table(results, study["acceptance"])
     _plot(traces, os.path.join(args.out, "study.png"))
-    return 0
+    return 0 if all(study["acceptance"].values()) else 1  # 1: the study ran but missed its targets
 
 
 def _acceptance(results: dict) -> dict:

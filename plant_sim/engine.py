@@ -7,6 +7,7 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass, field
 
+from .tables import interp_clamped
 from .torque_converter import RADPS_TO_RPM
 
 # Full-load curve of a 2.0 L naturally aspirated engine (guess, typical of 2000-era 4-cylinders).
@@ -29,18 +30,6 @@ class EngineParams:
     estimate_seed: int = 1
 
 
-def _interp1(xs: tuple, ys: tuple, x: float) -> float:
-    if x <= xs[0]:
-        return ys[0]
-    if x >= xs[-1]:
-        return ys[-1]
-    i = 1
-    while xs[i] < x:
-        i += 1
-    f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
-    return ys[i - 1] + f * (ys[i] - ys[i - 1])
-
-
 class Engine:
     """Static torque request and the ECU estimate; the lag state lives in the plant state vector."""
 
@@ -54,7 +43,7 @@ class Engine:
         n = w_e_radps * RADPS_TO_RPM
         thr = min(max(throttle_pct, 0.0), 100.0) / 100.0
         friction = p.friction_torque_nm * (0.5 + 0.5 * max(n, 0.0) / 3000.0)
-        torque = _interp1(WOT_SPEED_RPM, WOT_TORQUE_NM, n) * thr - friction
+        torque = interp_clamped(WOT_SPEED_RPM, WOT_TORQUE_NM, n) * thr - friction
         if n < p.idle_speed_rpm:
             torque += min(p.idle_gain_nm_per_rpm * (p.idle_speed_rpm - n), p.idle_torque_max_nm) + friction
         return torque

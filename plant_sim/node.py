@@ -63,11 +63,8 @@ class PlantNode:
             self.last_command_s = t_s
 
     def _send(self, sender, values: dict, t_s: float) -> None:
-        msg = sender.build(values, t_s + self.stamp_offset_s)
-        self.bus.send(msg)
+        sender.send(self.bus, values, t_s + self.stamp_offset_s, self.frame_log)
         self.tx_frames += 1
-        if self.frame_log is not None:
-            self.frame_log(msg)
 
     def tick(self, t_s: float) -> None:
         plant = self.plant

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .tables import interp_clamped
+
 RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
 LBFFT_TO_NM = 1.3558179483314004
 
@@ -48,19 +50,6 @@ class TorqueConverter:
         self.k_rpm_per_sqrt_nm = tuple(float(k) for k in k_nm)
         self.coast_factor = p.coast_factor
 
-    def _interp(self, table: tuple, sr: float) -> float:
-        grid = self.sr_grid
-        if sr <= 0.0:
-            return table[0]
-        if sr >= 1.0:
-            return table[-1]
-        # linear search is fine for 22 points and cheaper than numpy for one scalar
-        i = 1
-        while grid[i] < sr:
-            i += 1
-        f = (sr - grid[i - 1]) / (grid[i] - grid[i - 1])
-        return table[i - 1] + f * (table[i] - table[i - 1])
-
     def torques(self, w_e_radps: float, w_t_radps: float) -> tuple[float, float]:
         n_e = w_e_radps * RADPS_TO_RPM
         n_t = w_t_radps * RADPS_TO_RPM
@@ -68,10 +57,10 @@ class TorqueConverter:
             if n_e <= 0.0:
                 return 0.0, 0.0
             sr = n_t / n_e
-            t_p = self._interp(self.capacity, sr) * n_e * n_e
-            return t_p, self._interp(self.torque_ratio, sr) * t_p
+            t_p = interp_clamped(self.sr_grid, self.capacity, sr) * n_e * n_e
+            return t_p, interp_clamped(self.sr_grid, self.torque_ratio, sr) * t_p
         if n_t <= 0.0:
             return 0.0, 0.0
         sr = n_e / n_t
-        t = -self.coast_factor * self._interp(self.capacity, sr) * n_t * n_t
+        t = -self.coast_factor * interp_clamped(self.sr_grid, self.capacity, sr) * n_t * n_t
         return t, t

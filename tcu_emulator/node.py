@@ -102,13 +102,14 @@ class TcuNode:
     def __init__(self, bus: can.BusABC, codec, params: TcuParams, drivetrain, actuator_model, controller,
                  predictor, target_slip_rpm, observer=None, luenberger=None, duty_schedule=None,
                  frame_log: can.Listener | None = None, initial_pressure_error_bar: float = 0.0,
-                 pressure_loop=None):
+                 pressure_loop=None, model_kind: str = "hammerstein"):
         self.bus = bus
         self.params = params
         self.drivetrain = drivetrain
         self.model = actuator_model
         self.controller = controller
         self.pressure_loop = pressure_loop
+        self.model_kind = model_kind  # which identified model (hammerstein | reduced) all estimators use
         self.predictor = predictor
         self.observer = observer
         self.luenberger = luenberger
@@ -119,7 +120,8 @@ class TcuNode:
         if actuator_model is None and duty_schedule is None:
             raise ValueError("the TCU needs an actuator model unless it only plays a duty schedule")
         self.inverse_map = None if actuator_model is None else InverseStaticMap(
-            actuator_model.static_pressure_bar, params.duty_min_pct, params.duty_max_pct)
+            lambda duty: actuator_model.static_pressure_bar(duty, model_kind), params.duty_min_pct,
+            params.duty_max_pct)
         self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_PRESSURE_TRUE])
         self.command_sender = codec.sender(MSG_TCC_COMMAND)
         self.observer_sender = codec.sender(MSG_OBSERVER)
@@ -162,11 +164,8 @@ class TcuNode:
                 self.bench_pressure_bar = values["PressureTrue"]
 
     def _send(self, sender, values: dict, t_s: float) -> None:
-        msg = sender.build(values, t_s + self.stamp_offset_s)
-        self.bus.send(msg)
+        sender.send(self.bus, values, t_s + self.stamp_offset_s, self.frame_log)
         self.tx_frames += 1
-        if self.frame_log is not None:
-            self.frame_log(msg)
 
     # -- one task period ------------------------------------------------------------------------
     def cycle(self, t_s: float, late: bool = False) -> tuple:
@@ -220,7 +219,7 @@ class TcuNode:
         if self.estimating:
             self.pressure_pred_bar = self.predictor.step(duty)
             if self.observer is not None or self.luenberger is not None:
-                v = self.model.nonlinearity(duty)
+                v = self.model.nonlinearity(duty, self.model_kind)
                 f = self.drivetrain.known_slip_dynamics(w_e, w_t, inputs.engine_torque_est_nm, speed_mps,
                                                         max(inputs.gear, 1))
                 if self.observer is not None:

@@ -100,3 +100,13 @@ def test_random_payloads_never_raise(payload, frame_id):
     result = receiver.decode(can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False))
     assert result is None or result[0] in {m.name for m in DB.messages}
     assert receiver.stats.accepted + receiver.stats.rejected == 1
+
+
+def test_out_of_range_and_nan_values_are_clamped_not_fatal():
+    sender = CODEC.sender("TCU_Observer")
+    frame = sender.build({"PressureEst": 50.0, "PressurePred": float("nan"), "PressureLuen": -40.0})
+    _, values = CODEC.receiver(["TCU_Observer"]).decode(frame)
+    assert values["PressureEst"] == pytest.approx(32.767)
+    assert values["PressurePred"] == 0.0
+    assert values["PressureLuen"] == pytest.approx(-32.768)
+    assert sender.saturated == 3

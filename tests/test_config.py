@@ -64,3 +64,24 @@ def test_scenario_profiles_and_errors(tmp_path):
         load_scenario(bad)
     with pytest.raises(ConfigError, match="no such file or name"):
         load_scenario("no-such-scenario")
+
+
+def test_partial_user_file_keeps_the_default_file(tmp_path):
+    cfg = load_bench_config(_write(tmp_path, "controller:\n  kp_bar_per_rpm: 0.002\n"))
+    assert cfg.controller.kp_bar_per_rpm == 0.002
+    assert len(cfg.calibration.converter_speed_ratio) == 21  # from configs/default.yaml
+    assert "mu_high" in cfg.variations
+
+
+@pytest.mark.parametrize("text, message", [
+    ("tcu:\n  duty_min_pct: 80\n  duty_max_pct: 20\n", "tcu.duty_min_pct must be below tcu.duty_max_pct"),
+    ("calibration:\n  vehicle_inertia_by_gear_kgm2: [1.0, 2.0]\n",
+     "calibration.vehicle_inertia_by_gear_kgm2: needs 4 entries"),
+    ("observer:\n  friction_coefficient_range: [0.2, 0.1]\n", "observer.friction_coefficient_range: needs 0 <= low"),
+    ("observer:\n  model: arx\n", "observer.model: 'arx' is not hammerstein or reduced"),
+])
+def test_cross_field_errors_name_the_file(tmp_path, text, message):
+    path = _write(tmp_path, text)
+    with pytest.raises(ConfigError) as info:
+        load_bench_config(path)
+    assert str(info.value).startswith(path) and message in str(info.value)

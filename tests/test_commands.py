@@ -1,0 +1,48 @@
+"""The analysis commands end to end: design-observer, plant-check, study (their files and exit codes)."""
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from hil.cli import main
+
+
+def test_design_observer_writes_verified_gains(tmp_path, capsys):
+    assert main(["design-observer", "--out", str(tmp_path)]) == 0
+    data = yaml.safe_load((tmp_path / "observer.yaml").read_text())
+    assert set(data["gears"]) == {1, 2, 3, 4}
+    out = capsys.readouterr().out
+    assert "eig(A-LC)" in out and "gear 3" in out
+    from tcu_emulator.observer_design import ObserverDesign
+    design = ObserverDesign.from_dict(data["gears"][3])  # re-runs the design checks on load
+    assert np.all(np.real(design.eigenvalues) < 0)
+    assert design.eta >= design.p11 * design.rho_radps2
+
+
+def test_plant_check_writes_actuator_json(tmp_path, capsys):
+    assert main(["plant-check", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "actuator.json").read_text())
+    for key in ("zero_pressure_duty_pct", "hysteresis_width_pct", "natural_frequency_hz", "damping_ratio",
+                "max_pressure_bar", "map_duty_pct", "map_pressure_up_bar", "map_pressure_down_bar"):
+        assert key in data
+    assert abs(data["zero_pressure_duty_pct"] - 60.0) <= 2.0
+    assert 2.0 <= data["hysteresis_width_pct"] <= 4.0
+    assert 4.0 <= data["natural_frequency_hz"] <= 6.0
+    assert len(data["map_duty_pct"]) == len(data["map_pressure_up_bar"]) == len(data["map_pressure_down_bar"])
+    assert (tmp_path / "actuator.png").stat().st_size > 1000
+    assert "slope breaks" in capsys.readouterr().out
+
+
+def test_study_paper_writes_study_json_and_reports_missed_targets(tmp_path):
+    code = main(["study", "paper", "--out", str(tmp_path), "--scenarios", "initial-error"])
+    study = json.loads((tmp_path / "study.json").read_text())
+    m = study["scenarios"]["initial-error"]
+    for key in ("mse_observer", "mse_luenberger", "mse_predictor", "ratio_observer_predictor",
+                "frac_within_0p1_bar", "convergence_s"):
+        assert key in m
+    assert m["ratio_observer_predictor"] == pytest.approx(m["mse_observer"] / m["mse_predictor"])
+    assert 0.0 <= m["frac_within_0p1_bar"] <= 1.0
+    # exit code follows the acceptance checks: 0 only if every one passed
+    assert code == (0 if all(study["acceptance"].values()) else 1)
+    assert (tmp_path / "initial-error" / "summary.json").exists()
