@@ -31,7 +31,18 @@ import os
 
 import numpy as np
 
-from tcu_emulator import identification as ident
+import importlib
+
+
+class _LazyModule:
+    """``tcu_emulator.identification`` imported on first use: it pulls in scipy, and every ``hil`` process
+    (the real-time TCU node too) builds this subcommand's parser."""
+
+    def __getattr__(self, name):
+        return getattr(importlib.import_module("tcu_emulator.identification"), name)
+
+
+ident = _LazyModule()
 
 from .config import load_bench_config
 
@@ -140,8 +151,6 @@ def run_identify(args) -> int:
     excitation = {"seed": args.seed, "n_samples": args.samples, "n_sines": 50, "band_hz": [0.0, 10.0],
                   "offset_pct": center, "amplitude_pct": args.amplitude, "phases": "random",
                   "line_amplitudes": args.line_amplitudes, "model_u_offset_pct": args.offset}
-    if args.from_csv:
-        excitation = {k: None for k in excitation} | {"source": "from CSV: recorded excitation, design unknown"}
     if staircase_info is not None:
         excitation["staircase"] = staircase_info
     extra = {"excitation": excitation, "source": source}
@@ -219,12 +228,18 @@ def _plot(result, steady, fit_u, fit_p, val_u, val_p, path) -> None:
     axes[0].plot(t, val_p, "k", lw=1, label="measured (validation)")
     for name, mdl in (("reduced", result.reduced.model), ("hammerstein", result.hammerstein)):
         axes[0].plot(t, ident.simulate(mdl, val_u, val_p), lw=1, label=f"{name} (simulation)")
-    axes[0].set_xlabel("t [s]"); axes[0].set_ylabel("P_c [bar]"); axes[0].legend(); axes[0].grid(True)
+    axes[0].set_xlabel("t [s]")
+    axes[0].set_ylabel("P_c [bar]")
+    axes[0].legend()
+    axes[0].grid(True)
     f = np.linspace(0.05, 15.0, 300)
     for name, mdl in (("ARX(10,10)", result.arx), ("reduced", result.reduced.model), ("Hammerstein", result.hammerstein)):
         axes[1].plot(f, 20 * np.log10(np.abs(ident.frequency_response(mdl, f)) + 1e-12), label=name)
-    axes[1].axvline(10.0, color="grey", ls=":"); axes[1].set_xlabel("f [Hz]"); axes[1].set_ylabel("|G| [dB]")
-    axes[1].legend(); axes[1].grid(True)
+    axes[1].axvline(10.0, color="grey", ls=":")
+    axes[1].set_xlabel("f [Hz]")
+    axes[1].set_ylabel("|G| [dB]")
+    axes[1].legend()
+    axes[1].grid(True)
     if steady is not None:
         axes[2].plot(steady["duty_pct"], steady["measured_bar"], "k", label="plant steady-state map")
         for name in ("arx10", "reduced", "hammerstein"):
@@ -232,7 +247,10 @@ def _plot(result, steady, fit_u, fit_p, val_u, val_p, path) -> None:
         if result.static_experiment is not None:
             se = result.static_experiment
             axes[2].plot(se["duty_pct"], se["pressure_bar"], "k.", label="staircase (measured)")
-        axes[2].set_xlabel("duty [%]"); axes[2].set_ylabel("P_c [bar]"); axes[2].legend(); axes[2].grid(True)
+        axes[2].set_xlabel("duty [%]")
+        axes[2].set_ylabel("P_c [bar]")
+        axes[2].legend()
+        axes[2].grid(True)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -62,6 +62,12 @@ __all__ = [
     "fit_arx",
     "fit_hammerstein",
     "select_hammerstein",
+    "fit_static_nonlinearity",
+    "fit_hammerstein_static",
+    "static_cv_rms",
+    "staircase",
+    "staircase_levels",
+    "staircase_means",
     "one_step_prediction",
     "prediction_mse",
     "simulate",
@@ -132,7 +138,7 @@ def multisine(
     amplitude_pct: float = 15.0,
     seed: int | None = 0,
     phases: str = "random",
-    line_amplitudes: str = "flat",
+    line_amplitudes: str | ArrayLike = "flat",
     duty_range_pct: tuple[float, float] = (0.0, 100.0),
 ) -> np.ndarray:
     """Periodic multisine PWM duty in % (paper Sec. 3: 50 sines in 0-10 Hz, N = 1024 at 100 Hz).
@@ -145,19 +151,34 @@ def multisine(
     Args:
         phases: ``"random"`` (uniform in [0, 2 pi), from ``numpy.random.default_rng(seed)``) or
             ``"schroeder"`` (``phi_m = -pi m (m - 1) / M``, low crest factor, deterministic).
-        line_amplitudes: ``"flat"`` (all ``A_m = 1``, equal power per line) or ``"random"`` (``A_m``
-            uniform in [0.5, 1.0], drawn before the phases from the same generator).
+        line_amplitudes: ``"flat"`` (all ``A_m = 1``, equal power per line), ``"random"`` (``A_m``
+            uniform in [0.5, 1.0], drawn before the phases from the same generator), ``"pink"``
+            (``A_m = (f_m / f_1)^(-1/2)``: power per line falling as ``1/f``, so the low lines that
+            fix the static gain get more of the signal, 10x the amplitude of the 10 Hz line), or a
+            sequence of ``n_sines`` non-negative amplitudes (relative; only their ratios matter).
         seed: the same seed gives the same signal.
     """
     bins = multisine_bins(n_samples, sample_rate_hz, n_sines, band_hz)
     rng = np.random.default_rng(seed)
     m = bins.size
-    if line_amplitudes == "flat":
-        amps = np.ones(m)
-    elif line_amplitudes == "random":
-        amps = rng.uniform(0.5, 1.0, m)
+    if isinstance(line_amplitudes, str):
+        if line_amplitudes == "flat":
+            amps = np.ones(m)
+        elif line_amplitudes == "random":
+            amps = rng.uniform(0.5, 1.0, m)
+        elif line_amplitudes == "pink":
+            amps = (bins / bins[0]) ** -0.5
+        else:
+            raise ValueError(
+                f"multisine: line_amplitudes must be 'flat', 'random', 'pink' or a sequence, "
+                f"got {line_amplitudes!r}"
+            )
     else:
-        raise ValueError(f"multisine: line_amplitudes must be 'flat' or 'random', got {line_amplitudes!r}")
+        amps = np.asarray(line_amplitudes, dtype=float).ravel()
+        if amps.size != m or not np.all(np.isfinite(amps)) or np.any(amps < 0.0) or not np.any(amps > 0.0):
+            raise ValueError(
+                f"multisine: line_amplitudes needs {m} finite non-negative values, not all zero"
+            )
     if phases == "random":
         ph = rng.uniform(0.0, 2.0 * math.pi, m)
     elif phases == "schroeder":
@@ -557,12 +578,19 @@ def select_hammerstein(
     rel_tol: float = 0.01,
     method: str = "sm",
     a_init: ArrayLike | None = None,
+    static_duty: Any = None,
+    static_pressure: Any = None,
 ) -> tuple[HammersteinModel, dict[int, dict[str, float]]]:
     """Fit one Hammerstein model per candidate degree; keep the best on the validation data.
 
     ``criterion``: ``"sim"`` (free-run simulation MSE, what the pure predictor does; default) or
     ``"pred"`` (one-step prediction MSE). Parsimony: the lowest degree whose score is within
     ``rel_tol`` (1 %) of the best is chosen. ``method``, ``a_init``: see :func:`fit_hammerstein`.
+    With ``static_duty`` / ``static_pressure`` (a measured steady-state map) each candidate is the
+    two-experiment model of :func:`fit_hammerstein_static` instead; ``phi`` is then a fit of static data,
+    so its degree is chosen on static data too: by the leave-one-out error of the static fit
+    (:func:`static_cv_rms`, score ``"static_cv_rms"`` in bar; same parsimony rule), not by ``criterion``
+    (the dynamic scores are still reported).
     Returns the model and ``{degree: {"pred_mse", "sim_mse"}}`` (validation data, bar^2).
     """
     if criterion not in ("sim", "pred"):
@@ -574,13 +602,25 @@ def select_hammerstein(
     vy = np.asarray(val_pressure, dtype=float)
     models: dict[int, HammersteinModel] = {}
     scores: dict[int, dict[str, float]] = {}
+    if (static_duty is None) != (static_pressure is None):
+        raise ValueError("select_hammerstein: give both static_duty and static_pressure, or neither")
     for d in degs:
-        mdl = fit_hammerstein(
-            fit_duty, fit_pressure, d, u_offset_pct, dt_s, na, nb, method=method, a_init=a_init
-        )
+        if static_duty is None:
+            mdl = fit_hammerstein(
+                fit_duty, fit_pressure, d, u_offset_pct, dt_s, na, nb, method=method, a_init=a_init
+            )
+        else:
+            mdl = fit_hammerstein_static(
+                fit_duty, fit_pressure, static_duty, static_pressure, d, u_offset_pct, dt_s, na, nb,
+                method=method, a_init=a_init,
+            )
         models[d] = mdl
         scores[d] = {"pred_mse": prediction_mse(mdl, vu, vy), "sim_mse": simulation_mse(mdl, vu, vy)}
+        if static_duty is not None:
+            scores[d]["static_cv_rms"] = static_cv_rms(static_duty, static_pressure, d, u_offset_pct)
     key = "sim_mse" if criterion == "sim" else "pred_mse"
+    if static_duty is not None:
+        key = "static_cv_rms"
     finite = {d: s[key] for d, s in scores.items() if math.isfinite(s[key])}
     if not finite:
         raise ValueError("select_hammerstein: every candidate degree diverged on the validation data")
@@ -588,6 +628,207 @@ def select_hammerstein(
     limit = best * (1.0 + rel_tol) + 1e-12 * float(np.var(vy))
     chosen = min(d for d, s in finite.items() if s <= limit)
     return models[chosen], scores
+
+
+# ---------------------------------------------------------------------------------------------------
+# Static nonlinearity from a steady-state staircase (two-experiment Hammerstein identification)
+# ---------------------------------------------------------------------------------------------------
+
+
+def staircase_levels(lo_pct: float = 40.0, hi_pct: float = 90.0, step_pct: float = 2.5) -> np.ndarray:
+    """Duty levels of an up-and-down staircase: ``lo, lo + step, ..., hi, hi, ..., lo`` (%).
+
+    Each level is visited once on the way up and once on the way down, so a level's two values sit on
+    the rising and the falling branch of a hysteretic map and their mean on its centre line.
+    """
+    if not (step_pct > 0.0 and hi_pct > lo_pct):
+        raise ValueError("staircase_levels: need step_pct > 0 and hi_pct > lo_pct")
+    n = int(math.floor((hi_pct - lo_pct) / step_pct + 1e-9))
+    up = lo_pct + step_pct * np.arange(n + 1)
+    return np.concatenate([up, up[::-1]])
+
+
+def staircase(
+    levels_pct: Any,
+    hold_samples: int = 50,
+    ramp_samples: int = 20,
+    average_samples: int = 20,
+    start_pct: float | None = None,
+) -> tuple[np.ndarray, list[slice]]:
+    """Duty schedule (one value per sample) for a steady-state staircase, and the averaging windows.
+
+    Each level takes ``hold_samples``: a linear ramp from the previous level over the first
+    ``ramp_samples`` (a ramp rather than a jump, so the pressure does not overshoot and the point sits
+    on the branch of the direction of travel), then constant; the window is its last
+    ``average_samples``. ``start_pct`` (default: the first level) is where the first ramp starts.
+    Returns ``(schedule, windows)`` with ``windows[i]`` the slice of ``schedule`` for level ``i``.
+    """
+    lv = np.asarray(levels_pct, dtype=float).ravel()
+    if lv.size < 1 or not 1 <= ramp_samples < hold_samples or not 1 <= average_samples <= hold_samples - ramp_samples:
+        raise ValueError(
+            "staircase: need levels, 1 <= ramp_samples < hold_samples, 1 <= average_samples <= hold - ramp"
+        )
+    prev = float(lv[0] if start_pct is None else start_pct)
+    parts, windows = [], []
+    frac = np.arange(1, ramp_samples + 1) / ramp_samples
+    for i, level in enumerate(lv):
+        parts.append(prev + (level - prev) * frac)
+        parts.append(np.full(hold_samples - ramp_samples, level))
+        end = (i + 1) * hold_samples
+        windows.append(slice(end - average_samples, end))
+        prev = float(level)
+    return np.concatenate(parts), windows
+
+
+def staircase_means(pressure_bar: Any, windows: Iterable[slice]) -> np.ndarray:
+    """Mean pressure in bar over each averaging window of :func:`staircase`."""
+    y = np.asarray(pressure_bar, dtype=float)
+    return np.array([float(np.mean(y[w])) for w in windows])
+
+
+def _phi_basis(duty_pct: np.ndarray, u_offset_pct: float, scale: float, degree: int) -> np.ndarray:
+    du = duty_pct - u_offset_pct
+    x = du / scale
+    return np.stack([x**j * du for j in range(degree + 1)], axis=1)  # (N, degree + 1)
+
+
+def _poly_in_duty(c: np.ndarray, u_offset_pct: float, scale: float) -> np.ndarray:
+    """``sum_j c_j ((u - u_off) / s)^j`` in powers of ``u``, highest first, length ``len(c)``."""
+    shift = np.polynomial.Polynomial([-u_offset_pct / scale, 1.0 / scale])
+    poly_u = np.polynomial.Polynomial(c)(shift).coef[::-1]
+    if poly_u.size < c.size:
+        poly_u = np.concatenate([np.zeros(c.size - poly_u.size), poly_u])
+    return poly_u
+
+
+def fit_static_nonlinearity(
+    duty_pct: Any, pressure_bar: Any, degree: int, u_offset_pct: float
+) -> np.ndarray:
+    """Least squares ``P_ss(u) ~ phi(u) (u - u_off)`` for measured steady-state points (bar, %).
+
+    ``phi`` of ``degree`` in powers of duty, highest first (``numpy.polyval``); the fit is in the
+    scaled basis ``x^j (u - u_off)``, ``x = (u - u_off) / max |u - u_off|``. The residual is the
+    pressure error, so points near ``u_off`` (where ``phi`` hardly matters) get no extra weight.
+    """
+    u, p = _check_xy(duty_pct, pressure_bar, degree + 2, "fit_static_nonlinearity")
+    if degree < 0:
+        raise ValueError("fit_static_nonlinearity: degree must be >= 0")
+    scale = float(np.max(np.abs(u - u_offset_pct))) or 1.0
+    c = _lstsq(_phi_basis(u, u_offset_pct, scale, degree), p)
+    return _poly_in_duty(c, u_offset_pct, scale)
+
+
+def static_cv_rms(duty_pct: Any, pressure_bar: Any, degree: int, u_offset_pct: float) -> float:
+    """Leave-one-out RMS error in bar of :func:`fit_static_nonlinearity` (PRESS, via the hat matrix)."""
+    u, p = _check_xy(duty_pct, pressure_bar, degree + 2, "static_cv_rms")
+    scale = float(np.max(np.abs(u - u_offset_pct))) or 1.0
+    x = _phi_basis(u, u_offset_pct, scale, degree)
+    q, _ = np.linalg.qr(x / np.linalg.norm(x, axis=0))
+    resid = p - q @ (q.T @ p)
+    lev = np.sum(q * q, axis=1)
+    if np.any(lev > 1.0 - 1e-9):
+        return math.inf
+    return float(np.sqrt(np.mean((resid / (1.0 - lev)) ** 2)))
+
+
+def _dc_constrained_ls(v: np.ndarray, y: np.ndarray, na: int, nb: int, gain: float) -> tuple[np.ndarray, np.ndarray]:
+    """Equation-error LS of ``A(q) y = B(q) v`` subject to ``B(1) = gain A(1)`` (static gain ``gain``).
+
+    ``b_nb`` is eliminated: ``y(k) - g v(k-nb) = sum a_i (g v(k-nb) - y(k-i)) + sum_{i<nb} b_i (v(k-i) - v(k-nb))``.
+    Returns the monic ``a`` and ``b`` (``b0 = 0``) lists.
+    """
+    n0 = max(na, nb)
+    target = y[n0:]
+    ylags = _lag_matrix(y, range(1, na + 1), n0)
+    vlast = v[n0 - nb : v.size - nb]
+    cols = [gain * vlast[:, None] - ylags]
+    if nb > 1:
+        cols.append(_lag_matrix(v, range(1, nb), n0) - vlast[:, None])
+    theta = _lstsq(np.hstack(cols), target - gain * vlast)
+    a = theta[:na]
+    b_head = theta[na:]
+    b_last = gain * (1.0 + float(np.sum(a))) - float(np.sum(b_head))
+    return np.concatenate([[1.0], a]), np.concatenate([[0.0], b_head, [b_last]])
+
+
+def _free_run_mse(a: np.ndarray, b: np.ndarray, v: np.ndarray, y: np.ndarray) -> float:
+    """Free-run simulation MSE of ``A y = B v`` started from the measured first ``len(a) - 1`` samples."""
+    n0 = max(len(a), len(b)) - 1
+    zi = scipy.signal.lfiltic(b, a, y[n0 - 1 :: -1], v[n0 - 1 :: -1])
+    with np.errstate(over="ignore", invalid="ignore"):
+        out, _ = scipy.signal.lfilter(b, a, v[n0:], zi=zi)
+        err = float(np.mean((y[n0:] - out) ** 2))
+    return err if math.isfinite(err) else math.inf
+
+
+def fit_hammerstein_static(
+    fit_duty: Any,
+    fit_pressure: Any,
+    static_duty: Any,
+    static_pressure: Any,
+    degree: int,
+    u_offset_pct: float,
+    dt_s: float = 0.01,
+    na: int = 2,
+    nb: int = 2,
+    method: str = "sm",
+    n_sm_iter: int = 30,
+    a_init: ArrayLike | None = None,
+) -> HammersteinModel:
+    """Two-experiment Hammerstein model (paper Eq. 3): ``phi`` from steady state, dynamics from excitation.
+
+    1. ``phi`` (``degree``) from the measured steady-state points ``static_duty`` / ``static_pressure``
+       (e.g. the up-and-down :func:`staircase`) by :func:`fit_static_nonlinearity`, so that
+       ``phi(u) (u - u_off)`` is the steady-state pressure in bar.
+    2. With ``v = phi(u) (u - u_off)`` fixed (duty clipped to the staircase range for ``phi``), the linear
+       part ``A(q) P = B(q) v`` from the excitation data ``fit_*`` under ``B(1) = A(1)`` (unit static
+       gain: the static curve is the measured one, the excitation only sets the dynamics), by
+       equation-error LS (``method="ls"``) or, default ``"sm"``, Steiglitz-McBride iterations with the
+       same constraint (first prefilter ``a_init`` if stable), keeping of LS and iterates the one with
+       the lowest free-run simulation MSE on the fitting data.
+    3. Normalisation as :func:`fit_hammerstein`: mean ``phi`` over the fitting data = 1 (``b`` scaled
+       by the inverse, so the static curve is unchanged); ``duty_range_pct`` = the staircase range.
+    """
+    if degree < 0 or na < 1 or nb < 1:
+        raise ValueError("fit_hammerstein_static: need degree >= 0, na >= 1, nb >= 1")
+    if method not in ("ls", "sm"):
+        raise ValueError(f"fit_hammerstein_static: method must be 'ls' or 'sm', got {method!r}")
+    u, y = _check_xy(fit_duty, fit_pressure, 2 * (na + nb) + max(na, nb), "fit_hammerstein_static")
+    su, sp = _check_xy(static_duty, static_pressure, degree + 2, "fit_hammerstein_static (static data)")
+    poly = fit_static_nonlinearity(su, sp, degree, u_offset_pct)
+    rng = (float(np.min(su)), float(np.max(su)))
+    v = np.polyval(poly, np.clip(u, *rng)) * (u - u_offset_pct)
+    a, b = _dc_constrained_ls(v, y, na, nb, 1.0)
+    if method == "sm":
+        best = (_free_run_mse(a, b, v, y), a, b)
+        filt = np.asarray(a_init, dtype=float) if a_init is not None else a
+        if not _is_stable(filt):
+            filt = a if _is_stable(a) else np.ones(1)
+        for _ in range(max(1, n_sm_iter)):
+            yf = scipy.signal.lfilter([1.0], filt, y)
+            vf = scipy.signal.lfilter([1.0], filt, v)
+            a_new, b_new = _dc_constrained_ls(vf, yf, na, nb, 1.0)
+            if not _is_stable(a_new):
+                break
+            cost = _free_run_mse(a_new, b_new, v, y)
+            if cost < best[0]:
+                best = (cost, a_new, b_new)
+            step = float(np.max(np.abs(a_new - filt))) if filt.size == a_new.size else math.inf
+            filt = a_new
+            if step < 1e-10:
+                break
+        _, a, b = best
+    mean_phi = float(np.mean(np.polyval(poly, np.clip(u, *rng))))
+    if abs(mean_phi) < 1e-12 * float(np.max(np.abs(poly))):
+        mean_phi = 1.0
+    return HammersteinModel(
+        a=a,
+        b=b * mean_phi,
+        poly=poly / mean_phi,
+        u_offset_pct=float(u_offset_pct),
+        dt_s=float(dt_s),
+        duty_range_pct=rng,
+    )
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -998,6 +1239,9 @@ class IdentificationResult:
     ``metrics = {"fit": {...}, "validation": {...}}``, each with ``mse_arx10, mse_reduced,
     mse_hammerstein`` (one-step prediction residual MSE, the paper's number), ``sim_mse_arx10,
     sim_mse_reduced, sim_mse_hammerstein`` (free-run simulation) and ``n_samples``.
+    ``static_experiment``: ``None`` (``phi`` from the excitation data, paper Eq. 3 in one fit) or, for the
+    two-experiment model of :func:`fit_hammerstein_static`, ``{"duty_pct", "pressure_bar"}`` (the
+    measured steady-state points) and ``"rms_residual_bar"`` (of the model's static curve at them).
     """
 
     arx: ArxModel
@@ -1013,6 +1257,7 @@ class IdentificationResult:
     metrics: dict[str, dict[str, float]]
     sample_time_s: float
     notes: tuple[str, ...] = field(default=())
+    static_experiment: dict[str, Any] | None = None
 
 
 def _metrics(models: Mapping[str, DiscreteModel], u: np.ndarray, y: np.ndarray) -> dict[str, float]:
@@ -1040,6 +1285,8 @@ def identify(
     check_hz: float = 6.0,
     degree_criterion: str = "sim",
     hammerstein_method: str = "sm",
+    static_duty: Any = None,
+    static_pressure: Any = None,
 ) -> IdentificationResult:
     """Paper Sec. 3 end to end: ARX(na, nb), its 2nd-order reduction, the 2nd-order Hammerstein model.
 
@@ -1048,6 +1295,9 @@ def identify(
     with Tustin (``T = dt_s``). ``band_hz``: the excited band the reduction keeps (:func:`reduce_arx`).
     ``hammerstein_method``: ``"sm"`` (default; Steiglitz-McBride, first prefilter = the reduced model's
     ``A``) or ``"ls"`` (the paper's plain equation-error least squares), see :func:`fit_hammerstein`.
+    ``static_duty``, ``static_pressure``: measured steady-state points (a staircase); when given, the
+    Hammerstein model takes ``phi`` from them and only its dynamics from ``fit_*``
+    (:func:`fit_hammerstein_static`); ARX and reduced models are unaffected.
     """
     fu, fy = _check_xy(fit_duty, fit_pressure, 2 * (na + nb) + max(na, nb), "identify (fit data)")
     vu, vy = _check_xy(val_duty, val_pressure, 2 * (na + nb) + max(na, nb), "identify (validation data)")
@@ -1064,7 +1314,15 @@ def identify(
         criterion=degree_criterion,
         method=hammerstein_method,
         a_init=reduced.model.a,
+        static_duty=static_duty,
+        static_pressure=static_pressure,
     )
+    static = None
+    if static_duty is not None:
+        su = np.asarray(static_duty, dtype=float).ravel()
+        sp = np.asarray(static_pressure, dtype=float).ravel()
+        rms = float(np.sqrt(np.mean((static_prediction(ham, su) - sp) ** 2)))
+        static = {"duty_pct": su, "pressure_bar": sp, "rms_residual_bar": rms}
     models: dict[str, DiscreteModel] = {"arx10": arx, "reduced": reduced.model, "hammerstein": ham}
     notes = list(reduced.notes)
     for name, mdl in models.items():
@@ -1085,6 +1343,7 @@ def identify(
         metrics={"fit": _metrics(models, fu, fy), "validation": _metrics(models, vu, vy)},
         sample_time_s=float(dt_s),
         notes=tuple(notes),
+        static_experiment=static,
     )
 
 
@@ -1137,9 +1396,8 @@ def result_to_dict(result: IdentificationResult, extra: Mapping[str, Any] | None
             "poly": _floats(ham.poly),
             "duty_range_pct": [float(ham.duty_range_pct[0]), float(ham.duty_range_pct[1])],
             "normalisation": "mean of phi over the fitting data = 1",
-            "method": {"sm": "Steiglitz-McBride prefiltered LS", "ls": "equation-error LS"}[
-                r.hammerstein_method
-            ],
+            "method": _hammerstein_method_text(r),
+            "phi_source": "multisine" if r.static_experiment is None else "staircase",
             "a": _floats(ham.a),
             "b": _floats(ham.b),
             "natural_frequency_hz": float(r.hammerstein_natural_frequency_hz),
@@ -1160,6 +1418,13 @@ def result_to_dict(result: IdentificationResult, extra: Mapping[str, Any] | None
         },
         "notes": list(r.notes),
     }
+    if r.static_experiment is not None:
+        se = r.static_experiment
+        data["hammerstein"]["static_experiment"] = {
+            "duty_pct": _floats(se["duty_pct"]),
+            "pressure_bar": [round(x, 5) for x in _floats(se["pressure_bar"])],
+            "rms_residual_bar": float(se["rms_residual_bar"]),
+        }
     extra = dict(extra or {})
     exc = dict(extra.pop("excitation", None) or {})
     data["excitation"] = {k: exc.get(k) for k in EXCITATION_KEYS} | {
@@ -1170,6 +1435,13 @@ def result_to_dict(result: IdentificationResult, extra: Mapping[str, Any] | None
             raise ValueError(f"write_model_yaml: extra key '{k}' collides with a model key")
         data[k] = v
     return _plain(data)
+
+
+def _hammerstein_method_text(r: IdentificationResult) -> str:
+    lin = {"sm": "Steiglitz-McBride prefiltered LS", "ls": "equation-error LS"}[r.hammerstein_method]
+    if r.static_experiment is None:
+        return lin
+    return f"phi: LS fit of the steady-state staircase; linear part: {lin} on the multisine, unit static gain"
 
 
 def _plain(x: Any) -> Any:

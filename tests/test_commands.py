@@ -46,3 +46,27 @@ def test_study_paper_writes_study_json_and_reports_missed_targets(tmp_path):
     # exit code follows the acceptance checks: 0 only if every one passed
     assert code == (0 if all(study["acceptance"].values()) else 1)
     assert (tmp_path / "initial-error" / "summary.json").exists()
+
+
+def test_real_time_tcu_process_never_imports_scipy(tmp_path):
+    """The TCU process (CLI parser + node built from a design file) keeps scipy out of its 100 Hz loop."""
+    import subprocess
+    import sys
+    assert main(["design-observer", "--out", str(tmp_path)]) == 0
+    code = f"""
+import sys, can
+from hil.cli import build_parser
+from hil.assembly import build_tcu_node
+from hil.codec import Codec
+from hil.config import load_bench_config
+from hil.scenario import load_scenario
+build_parser()
+bus = can.Bus(interface="virtual", channel="scipy-check")
+node = build_tcu_node(load_bench_config(), load_scenario("slip-steps"), bus, Codec.from_dbc(),
+                      observer_design_file={str(tmp_path / "observer.yaml")!r})
+node.cycle(0.0)
+bus.shutdown()
+print(sorted(m for m in sys.modules if m == "scipy" or m.startswith("scipy.")))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout

@@ -508,3 +508,136 @@ def test_reduction_of_unstable_full_model_keeps_in_band_mode(noisy_result, tmp_p
     p = tmp_path / "nan.yaml"
     p.write_text(yaml.safe_dump(data))
     assert all(math.isnan(x) for x in load_actuator_model(p).hankel_singular_values)
+
+
+# --- excitation amplitude profile, staircase and the two-experiment Hammerstein model ------------
+
+
+def _line_amplitudes(u):
+    spec = np.abs(np.fft.rfft(u - u.mean()))
+    return spec[idf.multisine_bins()]
+
+
+def test_multisine_pink_lines_fall_as_inverse_square_root_of_frequency():
+    bins = idf.multisine_bins()
+    amps = _line_amplitudes(idf.multisine(seed=4, line_amplitudes="pink"))
+    np.testing.assert_allclose(amps / amps[0], np.sqrt(bins[0] / bins), rtol=1e-9)
+    assert amps[0] / amps[-1] == pytest.approx(math.sqrt(102.0), rel=1e-9)  # 0.098 Hz vs 9.96 Hz line
+    custom = np.linspace(2.0, 1.0, 50)
+    amps_c = _line_amplitudes(idf.multisine(seed=4, line_amplitudes=custom))
+    np.testing.assert_allclose(amps_c / amps_c[0], custom / custom[0], rtol=1e-9)
+    with pytest.raises(ValueError, match="needs 50 finite non-negative values"):
+        idf.multisine(line_amplitudes=np.ones(49))
+    with pytest.raises(ValueError, match="'pink'"):
+        idf.multisine(line_amplitudes="blue")
+
+
+def test_staircase_levels_schedule_and_window_means():
+    levels = idf.staircase_levels(40.0, 90.0, 2.5)
+    assert levels.size == 42 and levels[0] == 40.0 and levels[20] == levels[21] == 90.0
+    np.testing.assert_array_equal(levels, levels[::-1])  # up, then the same levels down
+    duty, windows = idf.staircase(levels, hold_samples=50, ramp_samples=20, average_samples=20, start_pct=37.5)
+    assert duty.size == 42 * 50 and len(windows) == 42
+    assert duty[0] == pytest.approx(37.5 + 2.5 / 20) and duty[19] == 40.0  # linear ramp in, then hold
+    assert duty[50 + 9] == pytest.approx(41.25)  # half-way up the second ramp
+    np.testing.assert_array_equal(idf.staircase_means(duty, windows), levels)  # windows see the level only
+    assert all(w.stop - w.start == 20 and w.stop == 50 * (i + 1) for i, w in enumerate(windows))
+    with pytest.raises(ValueError):
+        idf.staircase(levels, hold_samples=20, ramp_samples=20)
+
+
+STAIR_U = idf.staircase_levels(40.0, 90.0, 2.5)
+K_STATIC = idf.static_gain(idf.ArxModel(A5, B5, U_OFF, DT))  # 0.1 bar/%
+
+
+def static_true(u):
+    return K_STATIC * phi_true(u) * (u - U_OFF)
+
+
+def test_fit_static_nonlinearity_recovers_polynomial_and_loo_error():
+    poly = idf.fit_static_nonlinearity(STAIR_U, static_true(STAIR_U), 2, U_OFF)
+    grid = np.linspace(40.0, 90.0, 11)
+    np.testing.assert_allclose(np.polyval(poly, grid), K_STATIC * phi_true(grid), rtol=1e-9)
+    assert idf.static_cv_rms(STAIR_U, static_true(STAIR_U), 2, U_OFF) < 1e-9
+    assert idf.static_cv_rms(STAIR_U, static_true(STAIR_U), 1, U_OFF) > 0.05  # a quadratic phi is needed
+    # PRESS equals brute-force leave-one-out
+    rng = np.random.default_rng(1)
+    noisy = static_true(STAIR_U) + 0.05 * rng.standard_normal(STAIR_U.size)
+    errs = []
+    for i in range(STAIR_U.size):
+        keep = np.arange(STAIR_U.size) != i
+        p_i = idf.fit_static_nonlinearity(STAIR_U[keep], noisy[keep], 3, U_OFF)
+        errs.append(np.polyval(p_i, STAIR_U[i]) * (STAIR_U[i] - U_OFF) - noisy[i])
+    assert idf.static_cv_rms(STAIR_U, noisy, 3, U_OFF) == pytest.approx(math.sqrt(np.mean(np.square(errs))), rel=1e-9)
+
+
+def test_hammerstein_static_noise_free_recovers_dynamics_and_static_curve():
+    h = idf.fit_hammerstein_static(U_FIT, hammerstein_plant(U_FIT), STAIR_U, static_true(STAIR_U), 2, U_OFF, DT)
+    np.testing.assert_allclose(h.a, A5, atol=1e-8)
+    assert h.duty_range_pct == (40.0, 90.0)  # phi's range is the staircase's, not the multisine's
+    assert np.mean(h.phi(U_FIT)) == pytest.approx(1.0, abs=1e-12)
+    grid = np.linspace(40.0, 90.0, 21)
+    np.testing.assert_allclose(idf.static_prediction(h, grid), static_true(grid), rtol=1e-8, atol=1e-10)
+    assert idf.simulation_mse(h, U_VAL, hammerstein_plant(U_VAL)) < 1e-15
+    # the unit-static-gain LS on its own: exact for a linear plant with the right gain
+    a, b = idf._dc_constrained_ls(U_FIT - U_OFF, linear_plant(U_FIT), 2, 2, K_STATIC)
+    np.testing.assert_allclose(a, A5, atol=1e-8)
+    np.testing.assert_allclose(b, B5, atol=1e-10)
+
+
+def test_hammerstein_static_keeps_measured_steady_state_when_dynamic_gain_is_lower():
+    """Excitation response 20 % below the steady-state map (what the flat multisine saw on the plant):
+    the one-experiment fit takes the low gain, the two-experiment fit keeps the measured map."""
+    y_fit, y_val = 0.8 * hammerstein_plant(U_FIT), 0.8 * hammerstein_plant(U_VAL)
+    grid = np.linspace(45.0, 79.0, 18)  # inside the multisine's 40-79.7 % (phi is clipped outside)
+    one = idf.fit_hammerstein(U_FIT, y_fit, 2, U_OFF, DT)
+    np.testing.assert_allclose(idf.static_prediction(one, grid), 0.8 * static_true(grid), rtol=1e-6, atol=1e-9)
+    two = idf.fit_hammerstein_static(U_FIT, y_fit, STAIR_U, static_true(STAIR_U), 2, U_OFF, DT)
+    np.testing.assert_allclose(idf.static_prediction(two, grid), static_true(grid), rtol=1e-8, atol=1e-10)
+    assert idf.prediction_mse(two, U_VAL, y_val) > idf.prediction_mse(one, U_VAL, y_val)  # the price
+
+
+def test_identify_with_staircase_selects_degree_on_static_data_and_writes_it(tmp_path):
+    rng = np.random.default_rng(5)
+    stair_p = static_true(STAIR_U) + 0.01 * rng.standard_normal(STAIR_U.size)
+    r = idf.identify(U_FIT, hammerstein_plant(U_FIT), U_VAL, hammerstein_plant(U_VAL), DT,
+                     static_duty=STAIR_U, static_pressure=stair_p)
+    assert r.hammerstein.degree == 2
+    assert set(r.hammerstein_scores[2]) == {"pred_mse", "sim_mse", "static_cv_rms"}
+    assert r.hammerstein_scores[1]["static_cv_rms"] > 5 * r.hammerstein_scores[2]["static_cv_rms"]
+    assert r.static_experiment["rms_residual_bar"] < 0.012  # the 0.01 bar noise
+    assert r.hammerstein_natural_frequency_hz == pytest.approx(5.0, rel=0.01)
+    exc = {"seed": 1, "n_samples": 1024, "n_sines": 50, "band_hz": [0.0, 10.0], "offset_pct": 60.0,
+           "amplitude_pct": 20.0}
+    path = idf.write_model_yaml(r, tmp_path / "model.yaml", extra={"excitation": exc})
+    raw = yaml.safe_load(path.read_text())
+    assert raw["hammerstein"]["phi_source"] == "staircase"
+    assert raw["hammerstein"]["static_experiment"]["duty_pct"] == [float(x) for x in STAIR_U]
+    model = load_actuator_model(path)
+    assert model.hammerstein_duty_range_pct == (40.0, 90.0)
+    assert model.static_pressure_bar(75.0) == pytest.approx(float(static_true(75.0)), abs=0.01)
+    plain = idf.identify(U_FIT, hammerstein_plant(U_FIT), U_VAL, hammerstein_plant(U_VAL), DT)
+    assert plain.static_experiment is None and idf.result_to_dict(plain)["hammerstein"]["phi_source"] == "multisine"
+
+
+def test_identify_cmd_staircase_schedule_windows_hold_the_levels():
+    from hil import identify_cmd
+
+    duty, levels, windows, part = identify_cmd.staircase_schedule(40.0, 90.0, 2.5, 0.01, 61.0, 1000)
+    assert part == slice(1000, 1000 + 43 * 50)  # one hold at 37.5 % first, then 42 levels of 0.5 s
+    assert duty[49] == 37.5 and duty[0] == pytest.approx(61.0 - 23.5 / 20)
+    whole = np.concatenate([np.zeros(1000), duty])
+    np.testing.assert_array_equal(idf.staircase_means(whole, windows), levels)
+
+
+def test_identify_cmd_rejects_staircase_with_csv(tmp_path, capsys):
+    from hil.cli import main
+
+    u = np.concatenate([idf.multisine(seed=3, amplitude_pct=20.0), idf.multisine(seed=4, amplitude_pct=20.0)])
+    p = scipy.signal.lfilter(B5, A5, u - U_OFF)
+    csv = tmp_path / "bench.csv"
+    csv.write_text("t_s,duty_pct,pressure_bar\n" + "".join(f"{k * DT:.4f},{a:.6f},{b:.6f}\n"
+                                                           for k, (a, b) in enumerate(zip(u, p))))
+    assert main(["identify", "--from-csv", str(csv), "--static-from-staircase", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "--static-from-staircase" in err and err.count("\n") == 1
