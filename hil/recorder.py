@@ -35,13 +35,38 @@ class CanLog(can.Listener):
         self.writer.stop()  # slip error statistics exclude the first seconds (start-up transient)
 
 
+def _csv_row(row: tuple) -> list:
+    return ["" if isinstance(v, float) and math.isnan(v) else (f"{v:.6g}" if isinstance(v, float) else v)
+            for v in row]
+
+
 def write_signals_csv(path: str, rows: list[tuple], columns=SIGNAL_COLUMNS) -> None:
     with open(path, "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)
         writer.writerow(columns)
         for row in rows:
-            writer.writerow(["" if isinstance(v, float) and math.isnan(v) else
-                             (f"{v:.6g}" if isinstance(v, float) else v) for v in row])
+            writer.writerow(_csv_row(row))
+
+
+class SignalLog:
+    """``signals.csv`` written as the run goes: ``flush(rows)`` appends the rows not yet written, so a run
+    that is killed keeps everything up to its last flush."""
+
+    def __init__(self, path: str, columns=SIGNAL_COLUMNS):
+        self._fh = open(path, "w", newline="", encoding="utf-8")
+        self._writer = csv.writer(self._fh)
+        self._writer.writerow(columns)
+        self.written = 0
+
+    def flush(self, rows: list[tuple]) -> None:
+        for row in rows[self.written:]:
+            self._writer.writerow(_csv_row(row))
+        self.written = len(rows)
+        self._fh.flush()
+
+    def close(self, rows: list[tuple]) -> None:
+        self.flush(rows)
+        self._fh.close()
 
 
 def read_signals_csv(path: str) -> dict[str, np.ndarray]:

@@ -75,15 +75,17 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
         os.makedirs(out_dir, exist_ok=True)
     plant_bus = open_bus(bus_cfg, lockstep=True)
     tcu_bus = open_bus(bus_cfg, lockstep=True)
-    writer = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE)) if (out_dir and write_files) else None
+    writer = None
     try:
         clock = SimClock(0.0)
         plant_node = build_plant_node(cfg, scenario, plant_bus, codec)
         if plant_bench_frame is not None:
             plant_node.params = type(plant_node.params)(**{**plant_node.params.__dict__,
                                                             "publish_bench_frame": plant_bench_frame})
-        tcu = build_tcu_node(cfg, scenario, tcu_bus, codec, frame_log=writer, duty_schedule=duty_schedule,
+        tcu = build_tcu_node(cfg, scenario, tcu_bus, codec, duty_schedule=duty_schedule,
                              model=model, observers=observers)
+        if out_dir and write_files:  # the log is opened only once both nodes stand
+            writer = tcu.frame_log = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
         period = cfg.tcu.cycle_s
         if abs(cfg.plant_node.period_s - period) > 1e-12:
             raise ValueError("lockstep needs plant_node.period_s == tcu.cycle_s")
@@ -180,8 +182,14 @@ def run_tcu_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s:
     codec = Codec.from_dbc()
     os.makedirs(out_dir, exist_ok=True)
     bus = open_bus(bus_cfg)
-    writer = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
-    node = build_tcu_node(cfg, scenario, bus, codec, frame_log=writer, observer_design_file=observer_design_file)
+    try:
+        node = build_tcu_node(cfg, scenario, bus, codec, observer_design_file=observer_design_file)
+    except BaseException:
+        bus.shutdown()
+        raise
+    writer = node.frame_log = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
+    signals = recorder.SignalLog(os.path.join(out_dir, "signals.csv"))
+    flush_every = max(1, int(round(1.0 / cfg.tcu.cycle_s)))  # once a second, outside the cycle's own work
     clock = RealClock()
     node.stamp_offset_s = time.time() - clock.now()
     period = cfg.tcu.cycle_s
@@ -195,17 +203,21 @@ def run_tcu_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s:
             timing = scheduler.wait_next()
             t0 = timing.due_s if t0 is None else t0
             node.cycle(timing.due_s - t0, late=timing.missed_before > 0)
+            if node.k % flush_every == 0:
+                signals.flush(node.rows)
     except _Stop:
         pass
     except (can.CanError, OSError) as exc:  # the bus went away: keep what was recorded, then report
         failure = f"bus failed after {len(node.rows)} cycles: {exc}"
     finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second signal must not cut the files short
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signals.close(node.rows)
         writer.stop()
         try:
             bus.shutdown()
         except (can.CanError, OSError):
             pass
-    recorder.write_signals_csv(os.path.join(out_dir, "signals.csv"), node.rows)
     stats = node.receiver.stats
     result = {"cycles": len(node.rows), "tx": node.tx_frames,
               "receive": {"accepted": stats.accepted, "lost": stats.lost,

@@ -42,7 +42,7 @@ def test_late_cycle_counted_and_skipped_without_burst():
 def test_period_statistics():
     stats = period_statistics_us([10_000.0] * 98 + [10_500.0, 30_000.0])
     assert stats["p50"] == 10_000.0 and stats["max"] == 30_000.0
-    assert stats["p99"] == 10_500.0 or stats["p99"] == 30_000.0
+    assert stats["p99"] == 10_500.0  # nearest rank: index round(0.99 * 99) = 98 of the sorted periods
 
 
 def test_bad_period_rejected():
