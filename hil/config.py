@@ -154,6 +154,8 @@ class ObserverConfig:
     pressure_max_bar: float = field(default=4.5, metadata={"min": 0.1, "max": 20.0})
     vehicle_torque_max_nm: float = field(default=120.0, metadata={"min": 0.0, "max": 2000.0})
     l1_per_s: float = field(default=20.0, metadata={"min": -1.0, "max": 1.0e4})
+    # p11 scales the pressure-state gains [l2, l3] = p11 P22^-1 [-beta, 0]; as a multiple of 10/beta^2
+    p11_scale: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e4})
     eps_radps: float = field(default=0.5, metadata={"min": 1e-4, "max": 100.0})
     eta_margin: float = field(default=1.2, metadata={"min": 1.0, "max": 100.0})
 

@@ -27,11 +27,12 @@ bench; its second half is the validation set (no staircase: one-experiment fit).
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 
 import numpy as np
 
-import importlib
+from .config import load_bench_config
 
 
 class _LazyModule:
@@ -43,8 +44,6 @@ class _LazyModule:
 
 
 ident = _LazyModule()
-
-from .config import load_bench_config
 
 MODEL_FILE = "model.yaml"
 DATA_FILE = "identification_data.csv"

@@ -44,7 +44,9 @@ def design_for_gear(cfg: BenchConfig, model, gear: int) -> ObserverDesign:
         slip_max_radps=oc.slip_max_rpm * RADPS_PER_RPM,
         pressure_max_bar=oc.pressure_max_bar,
         vehicle_torque_max_nm=oc.vehicle_torque_max_nm)
-    options = ObserverOptions(l1_per_s=oc.l1_per_s, eps_radps=oc.eps_radps, eta_margin=oc.eta_margin)
+    beta = mech.beta_radps2_per_bar
+    options = ObserverOptions(p11=oc.p11_scale * 10.0 / beta**2, l1_per_s=oc.l1_per_s, eps_radps=oc.eps_radps,
+                              eta_margin=oc.eta_margin)
     return design_observer(ActuatorTF(b1, b2, a1, a2, d), mech, ranges, options)
 
 
