@@ -51,6 +51,10 @@ def bus_config_from_args(args, base):
         cfg = replace(cfg, remote_url=args.remote_url)
     interface = getattr(args, "interface", None)
     channel = getattr(args, "channel", None)
+    for flag in ("fd", "data_bitrate", "timing", "bus_kwargs"):
+        if getattr(args, flag, None) is not None:
+            raise UsageError(f"--{flag.replace('_', '-')} is not supported by the bench yet (classic CAN, "
+                             "500 kbit/s); use -i/-c/-b or a python-can config file")
     if args.bus and interface:
         raise UsageError("give either --bus or -i/--interface, not both")
     if args.bus:

@@ -309,7 +309,10 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
     with open(os.path.join(out_dir, TCU_RESULT_FILE)) as fh:
         tcu_result = json.load(fh)
     plant_path = os.path.join(out_dir, PLANT_RESULT_FILE)
-    plant_result = json.load(open(plant_path)) if os.path.exists(plant_path) else {}
+    plant_result = {}
+    if os.path.exists(plant_path):
+        with open(plant_path, encoding="utf-8") as fh:
+            plant_result = json.load(fh)
     rows = recorder.read_signals_csv(os.path.join(out_dir, "signals.csv"))
     by_reason: dict[str, int] = {}
     for part in (tcu_result["receive"], plant_result.get("receive", {})):

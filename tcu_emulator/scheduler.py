@@ -8,6 +8,7 @@ schedule jumps to the next future slot (no burst of catch-up cycles).
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import dataclass
 
 
@@ -54,10 +55,10 @@ class PeriodicScheduler:
     """Absolute-deadline periodic scheduler.
 
     ``wait_next()`` sleeps until the next due slot and returns its ``CycleTiming``. Start-to-start
-    periods (µs) are kept for p50/p99/max statistics.
+    periods (µs) of the last ``keep_periods`` cycles (default: one hour at 100 Hz) are kept for p50/p99/max.
     """
 
-    def __init__(self, period_s: float, clock, t0_s: float | None = None):
+    def __init__(self, period_s: float, clock, t0_s: float | None = None, keep_periods: int = 360_000):
         if period_s <= 0:
             raise ValueError(f"scheduler period must be > 0 s, got {period_s}")
         self.period_s = period_s
@@ -65,7 +66,7 @@ class PeriodicScheduler:
         self._due_s = clock.now() if t0_s is None else t0_s
         self.index = 0
         self.deadline_misses = 0
-        self.periods_us: list[float] = []
+        self.periods_us: deque[float] = deque(maxlen=keep_periods)
         self._last_start_s: float | None = None
 
     def wait_next(self) -> CycleTiming:
@@ -88,7 +89,7 @@ class PeriodicScheduler:
         return timing
 
 
-def period_statistics_us(periods_us: list[float]) -> dict[str, float]:
+def period_statistics_us(periods_us) -> dict[str, float]:
     """p50 / p99 / max of start-to-start periods in µs (zeros if fewer than two cycles ran)."""
     if not periods_us:
         return {"p50": 0.0, "p99": 0.0, "max": 0.0}
