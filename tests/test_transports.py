@@ -61,3 +61,27 @@ def test_virtual_bus_cannot_span_processes_is_a_clear_error(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.startswith("error: python-can 'virtual' is in-process only")
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.two_process
+def test_ctrl_c_keeps_what_was_recorded(tmp_path):
+    """Ctrl-C (SIGINT to the process group) mid-run: exit 0, summary.json marked interrupted, data kept."""
+    import signal
+    import time
+    port = free_loopback_port()
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", "--bus", "remote", "--remote-url",
+                             f"ws://127.0.0.1:{port}", "--duration", "60", "--out", str(out)], cwd=PROJECT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 90
+    while not (out / "signals.csv").exists() or (out / "signals.csv").stat().st_size < 2000:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.poll() else "slow"
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True
+    rows = (out / "signals.csv").read_text().splitlines()
+    assert summary["cycles"] == len(rows) - 1 > 50
+    assert summary["duration_s"] < 60
