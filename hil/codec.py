@@ -230,11 +230,3 @@ class Codec:
     def bitrate(self) -> int:
         attributes = self.database.dbc.attributes if self.database.dbc else {}
         return int(attributes["Baudrate"].value) if "Baudrate" in attributes else 500_000
-
-
-# Message names used by the nodes (the DBC is the truth; these are just its names).
-MSG_SPEEDS = "PT_Speeds"
-MSG_ENGINE_TORQUE = "PT_EngineTorque"
-MSG_TCC_COMMAND = "TCU_TccCommand"
-MSG_OBSERVER = "TCU_Observer"
-MSG_PRESSURE_TRUE = "BENCH_PressureTrue"

@@ -9,6 +9,7 @@ Real time: ``run_plant_realtime`` / ``run_tcu_realtime`` are the loops of ``hil 
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -80,8 +81,7 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
         clock = SimClock(0.0)
         plant_node = build_plant_node(cfg, scenario, plant_bus, codec)
         if plant_bench_frame is not None:
-            plant_node.params = type(plant_node.params)(**{**plant_node.params.__dict__,
-                                                            "publish_bench_frame": plant_bench_frame})
+            plant_node.params = dataclasses.replace(plant_node.params, publish_bench_frame=plant_bench_frame)
         tcu = build_tcu_node(cfg, scenario, tcu_bus, codec, duty_schedule=duty_schedule,
                              model=model, observers=observers)
         if out_dir and write_files:  # the log is opened only once both nodes stand

@@ -231,9 +231,3 @@ class Plant:
     def state_vector(self) -> np.ndarray:
         """x = [w_e, w_t, T_e, actuator states] as ``plant_rhs`` uses it."""
         return np.concatenate(([self.w_e, self.w_t, self.t_e], np.asarray(self.actuator.x, dtype=float)))
-
-
-def slip_rpm_to_radps(slip_rpm: float) -> float:
-    return slip_rpm / RADPS_TO_RPM
-
-
