@@ -64,7 +64,7 @@ def build_tcu_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=N
                           f"TCU cycle tcu.cycle_s {cfg.tcu.cycle_s} s (identify at the TCU's rate)")
     if observers is None and model is not None:
         from .observer_setup import build_observers
-        observers = build_observers(cfg, model, scenario.gear, observer_design_file or cfg.observer.design_file)
+        observers = build_observers(cfg, model, observer_design_file or cfg.observer.design_file)
     observer, luenberger = observers or (None, None)
     node = TcuNode(bus, codec, cfg.tcu, drivetrain, model, SlipController(cfg.controller),
                    Predictor(model, cfg.observer.model) if model is not None else None, scenario.target_slip(), observer=observer,

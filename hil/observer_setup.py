@@ -11,6 +11,7 @@ import math
 
 import yaml
 
+from tcu_emulator.gear_schedule import GearScheduledObserver
 from tcu_emulator.observer import RobustObserver
 from tcu_emulator.observer_design import (
     ActuatorTF,
@@ -71,8 +72,13 @@ def read_design(path: str, gear: int) -> ObserverDesign:
         raise ConfigError(f"{path}: gears.{gear}: no observer design for gear {gear}") from None
 
 
-def build_observers(cfg: BenchConfig, model, gear: int, design_file: str | None = None):
-    """(robust observer, Luenberger observer) for ``gear``; Luenberger is the same design with eta = 0."""
-    design = read_design(design_file, gear) if design_file else design_for_gear(cfg, model, gear)
+def build_observers(cfg: BenchConfig, model, design_file: str | None = None):
+    """(robust, Luenberger) observers, each scheduled by the CAN gear over one design per gear; the
+    Luenberger observer is the same design with eta = 0. Designs come from ``design_file`` if given."""
+    gears = range(1, len(cfg.calibration.vehicle_inertia_by_gear_kgm2) + 1)
+    designs = ({g: read_design(design_file, g) for g in gears} if design_file
+               else {g: design_for_gear(cfg, model, g) for g in gears})
     dt = cfg.tcu.cycle_s
-    return RobustObserver(design, dt), RobustObserver(design, dt, eta_override=0.0)
+    robust = GearScheduledObserver({g: RobustObserver(d, dt) for g, d in designs.items()})
+    luenberger = GearScheduledObserver({g: RobustObserver(d, dt, eta_override=0.0) for g, d in designs.items()})
+    return robust, luenberger

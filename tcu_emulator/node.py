@@ -207,7 +207,11 @@ class TcuNode:
         duty = min(max(duty, p.duty_min_pct), p.duty_max_pct)
         self.duty_pct = duty
 
-        # estimators see only CAN inputs and the TCU's own duty
+        # estimators see only CAN inputs and the TCU's own duty; their design follows the CAN gear
+        if valid:
+            for est in (self.observer, self.luenberger):
+                if est is not None and hasattr(est, "select"):
+                    est.select(inputs.gear)
         if valid and not self.estimating and self.predictor is not None:
             self.predictor.reset(None, duty)
             start = self.initial_pressure_error_bar

@@ -171,6 +171,14 @@ class RobustObserver:
         self.pressure_bar = float(pressure_bar)
         self.innovation_radps = 0.0
 
+    def adopt_state(self, other: "RobustObserver") -> None:
+        """Continue from ``other``'s estimate (same actuator model, e.g. the design of another gear)."""
+        self._x1, self._x2, self._x3 = other._x1, other._x2, other._x3
+        self._v_prev, self._y_prev, self._f_prev, self._have_f = other._v_prev, other._y_prev, other._f_prev, \
+            other._have_f
+        self.pressure_bar = other.pressure_bar
+        self.innovation_radps = other.innovation_radps
+
     @property
     def state(self) -> tuple[float, float, float]:
         """(x1 [rad/s], x2 [bar], x3 [bar/s])."""

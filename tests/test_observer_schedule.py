@@ -1,0 +1,25 @@
+"""Gear scheduling: one observer design per gear, chosen by the gear on CAN, estimate carried across."""
+import pytest
+
+from hil.assembly import load_tcu_actuator_model
+from hil.config import load_bench_config
+from hil.observer_setup import build_observers
+
+CFG = load_bench_config()
+
+
+def test_designs_follow_the_gear_and_keep_the_estimate():
+    robust, luen = build_observers(CFG, load_tcu_actuator_model(CFG))
+    inertias = [robust.by_gear[g].design.mech.inertia_vehicle_kgm2 for g in (1, 2, 3, 4)]
+    assert inertias == pytest.approx(list(CFG.calibration.vehicle_inertia_by_gear_kgm2))
+    robust.select(3)
+    robust.reset(6.0, 0.8)
+    for _ in range(20):
+        robust.step(6.0, 3.0, 0.0)
+    before = robust.state
+    robust.select(4)
+    assert robust.gear == 4 and robust.switches == 2  # 1 -> 3 -> 4
+    assert robust.state == before  # the new gear's observer continues from the same estimate
+    robust.select(9)  # a gear without a design keeps the current one
+    assert robust.gear == 4
+    assert all(luen.by_gear[g].eta == 0.0 < robust.by_gear[g].eta for g in (1, 2, 3, 4))  # Luenberger: eta = 0
