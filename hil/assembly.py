@@ -54,8 +54,8 @@ def load_tcu_actuator_model(cfg: BenchConfig) -> IdentifiedActuator:
 def build_tcu_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=None, duty_schedule=None,
                    model: IdentifiedActuator | None = None, observers=None,
                    observer_design_file: str | None = None) -> TcuNode:
-    """The TCU node; ``observers=None`` designs the robust and Luenberger observers for the scenario's gear
-    (or reads ``observer_design_file``), ``(None, None)`` runs without them (predictor only)."""
+    """The TCU node; ``observers=None`` designs the robust, Luenberger and Kalman estimators (one design per
+    gear, or read from ``observer_design_file``); ``(None, None)`` runs without them (predictor only)."""
     if model is None and duty_schedule is None:
         model = load_tcu_actuator_model(cfg)
     drivetrain = DrivetrainModel(cfg.calibration)
@@ -65,10 +65,10 @@ def build_tcu_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=N
     if observers is None and model is not None:
         from .observer_setup import build_observers
         observers = build_observers(cfg, model, observer_design_file or cfg.observer.design_file)
-    observer, luenberger = observers or (None, None)
+    observer, luenberger, kalman = (tuple(observers) + (None,))[:3] if observers else (None, None, None)
     node = TcuNode(bus, codec, cfg.tcu, drivetrain, model, SlipController(cfg.controller),
                    Predictor(model, cfg.observer.model) if model is not None else None, scenario.target_slip(), observer=observer,
-                   luenberger=luenberger, duty_schedule=duty_schedule, frame_log=frame_log,
+                   luenberger=luenberger, kalman=kalman, duty_schedule=duty_schedule, frame_log=frame_log,
                    initial_pressure_error_bar=scenario.tcu.initial_pressure_error_bar,
                    pressure_loop=PressureLoop(cfg.controller) if cfg.controller.cascade else None,
                    model_kind=cfg.observer.model)

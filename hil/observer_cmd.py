@@ -22,7 +22,7 @@ def run_design(args) -> int:
     designs = design_all_gears(cfg, model)
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, DESIGN_FILE)
-    write_designs(path, designs)
+    write_designs(path, designs, cfg)
     b1, b2, a1, a2, d = model.continuous(cfg.observer.model)
     print(f"actuator ({cfg.observer.model}): G(s) = ({b1:.4g} s + {b2:.4g}) / (s^2 + {a1:.4g} s + {a2:.4g}) + {d:.3g}")
     for gear, des in designs.items():

@@ -7,10 +7,12 @@ for the range only). Clutch gain range: ``k_c,nom * mu / mu_nom``.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import yaml
 
+from tcu_emulator.disturbance_kalman import DisturbanceKalman, KalmanDesign, design_kalman
 from tcu_emulator.gear_schedule import GearScheduledObserver
 from tcu_emulator.observer import RobustObserver
 from tcu_emulator.observer_design import (
@@ -55,9 +57,22 @@ def design_all_gears(cfg: BenchConfig, model) -> dict[int, ObserverDesign]:
     return {gear: design_for_gear(cfg, model, gear) for gear in range(1, len(cfg.calibration.vehicle_inertia_by_gear_kgm2) + 1)}
 
 
-def write_designs(path: str, designs: dict[int, ObserverDesign]) -> None:
+def write_designs(path: str, designs: dict[int, ObserverDesign], cfg: BenchConfig | None = None) -> None:
+    """Observer designs per gear (and, given ``cfg``, the Kalman designs) as YAML the TCU reads without scipy."""
+    data = {"gears": {g: d.to_dict() for g, d in designs.items()}}
+    if cfg is not None:
+        data["kalman"] = {g: dataclasses.asdict(k) for g, k in kalman_designs(cfg, designs).items()}
     with open(path, "w", encoding="utf-8") as fh:
-        yaml.safe_dump({"gears": {g: d.to_dict() for g, d in designs.items()}}, fh, sort_keys=False)
+        yaml.safe_dump(data, fh, sort_keys=False)
+
+
+def read_kalman(path: str) -> dict[int, KalmanDesign]:
+    with open(path, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh) or {}
+    if "kalman" not in data:
+        raise ConfigError(f"{path}: kalman: no Kalman designs (write the file with 'hil design-observer')")
+    return {int(g): KalmanDesign(tuple(map(tuple, k["phi"])), tuple(map(tuple, k["gamma"])), tuple(k["gain"]),
+                                 k["d"], k["beta"], k["dt_s"]) for g, k in data["kalman"].items()}
 
 
 def read_design(path: str, gear: int) -> ObserverDesign:
@@ -73,12 +88,23 @@ def read_design(path: str, gear: int) -> ObserverDesign:
 
 
 def build_observers(cfg: BenchConfig, model, design_file: str | None = None):
-    """(robust, Luenberger) observers, each scheduled by the CAN gear over one design per gear; the
-    Luenberger observer is the same design with eta = 0. Designs come from ``design_file`` if given."""
+    """(robust, Luenberger, Kalman) estimators, each scheduled by the CAN gear over one design per gear;
+    the Luenberger observer is the same design with eta = 0. Designs come from ``design_file`` if given."""
     gears = range(1, len(cfg.calibration.vehicle_inertia_by_gear_kgm2) + 1)
     designs = ({g: read_design(design_file, g) for g in gears} if design_file
                else {g: design_for_gear(cfg, model, g) for g in gears})
     dt = cfg.tcu.cycle_s
     robust = GearScheduledObserver({g: RobustObserver(d, dt) for g, d in designs.items()})
     luenberger = GearScheduledObserver({g: RobustObserver(d, dt, eta_override=0.0) for g, d in designs.items()})
-    return robust, luenberger
+    kalman = build_kalman(read_kalman(design_file) if design_file else kalman_designs(cfg, designs))
+    return robust, luenberger, kalman
+
+
+def kalman_designs(cfg: BenchConfig, observer_designs: dict[int, ObserverDesign]) -> dict[int, KalmanDesign]:
+    """The disturbance-state Kalman filter on the same model and nominal values, one per gear (scipy)."""
+    return {g: design_kalman(d.actuator, d.alpha_per_s, d.beta_radps2_per_bar, cfg.tcu.cycle_s)
+            for g, d in observer_designs.items()}
+
+
+def build_kalman(designs: dict[int, KalmanDesign]) -> GearScheduledObserver:
+    return GearScheduledObserver({g: DisturbanceKalman(d) for g, d in designs.items()})

@@ -95,7 +95,8 @@ def error_statistics(rows: list[tuple]) -> dict:
     col = {name: a[:, i] for i, name in enumerate(SIGNAL_COLUMNS)}
     have_truth = np.isfinite(col["pressure_true_bar"]) & (col["inputs_valid"] > 0)
     pressure = {}
-    for key, name in (("est", "pressure_est_bar"), ("pred", "pressure_pred_bar"), ("luen", "pressure_luen_bar")):
+    for key, name in (("est", "pressure_est_bar"), ("pred", "pressure_pred_bar"), ("luen", "pressure_luen_bar"),
+                      ("kf", "pressure_kf_bar")):
         err = (col[name] - col["pressure_true_bar"])[have_truth]
         pressure[key] = {"rms": _rms(err), "max_abs": _max_abs(err)}
     in_control = (col["mode"] == MODE_SLIP_CONTROL) & (col["t_s"] >= col["t_s"][0] + SLIP_SETTLE_S)
@@ -107,7 +108,8 @@ def error_statistics(rows: list[tuple]) -> dict:
     steady_err = (col["slip_rpm"] - target)[steady]
     return {
         "pressure_error_bar": {**pressure["est"], "samples": int(have_truth.sum()),
-                               "predictor": pressure["pred"], "luenberger": pressure["luen"]},
+                               "predictor": pressure["pred"], "luenberger": pressure["luen"],
+                               "kalman": pressure["kf"]},
         "slip_error_rpm": {"rms": _rms(slip_err), "max_abs": _max_abs(slip_err),
                            "mean": float(np.mean(slip_err)) if slip_err.size else None,
                            "from_s": SLIP_SETTLE_S, "samples": int(slip_err.size),

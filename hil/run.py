@@ -275,7 +275,7 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
 
     os.makedirs(out_dir, exist_ok=True)
     design_path = os.path.join(out_dir, "observer_design.yaml")
-    write_designs(design_path, design_all_gears(cfg, load_tcu_actuator_model(cfg)))
+    write_designs(design_path, design_all_gears(cfg, load_tcu_actuator_model(cfg)), cfg)
     plant_log = open(os.path.join(out_dir, "plant.log"), "wb")
     tcu_log = open(os.path.join(out_dir, "tcu.log"), "wb")
     ready = os.path.join(out_dir, PLANT_READY_FILE)

@@ -35,7 +35,7 @@ def estimator_metrics(rows: list[tuple], cycle_s: float = 0.01) -> dict:
     t_start = float(t[ok][0]) if ok.any() else float(t[0])
     late = ok & (t >= t_start + SETTLE_S)
     err = {k: a[:, COL[c]] - truth for k, c in (("observer", "pressure_est_bar"), ("luenberger", "pressure_luen_bar"),
-                                                 ("predictor", "pressure_pred_bar"))}
+                                                 ("predictor", "pressure_pred_bar"), ("kalman", "pressure_kf_bar"))}
     mse = {k: float(np.mean(e[late] ** 2)) for k, e in err.items()}
     within = np.abs(err["observer"][ok]) <= WITHIN_BAR
     hold = int(round(HOLD_S / cycle_s))
@@ -44,10 +44,11 @@ def estimator_metrics(rows: list[tuple], cycle_s: float = 0.01) -> dict:
         if within[i:i + hold].all():
             convergence = round(float(t[ok][i] - t_start), 3)
             break
-    finite = all(np.isfinite(e[ok]).all() for e in err.values())
+    finite = all(np.isfinite(e[ok]).all() for k, e in err.items() if k != "kalman")
     return {
         "mse_observer": mse["observer"],
         "mse_luenberger": mse["luenberger"],
+        "mse_kalman": mse["kalman"],
         "mse_predictor": mse["predictor"],
         "ratio_observer_predictor": mse["observer"] / mse["predictor"] if mse["predictor"] > 0 else None,
         "ratio_luenberger_predictor": mse["luenberger"] / mse["predictor"] if mse["predictor"] > 0 else None,
@@ -116,11 +117,12 @@ def _fmt(x, spec):
 
 def _print_table(results: dict, acceptance: dict) -> None:
     print(f"{'scenario':<20} {'MSE obs':>9} {'MSE luen':>9} {'MSE pred':>9} {'obs/pred':>9} "
-          f"{'<=0.1bar':>9} {'conv s':>7} {'slip rms':>9} {'cascade':>8}")
+          f"{'<=0.1bar':>9} {'conv s':>7} {'slip rms':>9} {'cascade':>8} {'MSE KF':>9}")
     for name, m in results.items():
         print(f"{name:<20} {m['mse_observer']:9.5f} {m['mse_luenberger']:9.5f} {m['mse_predictor']:9.5f} "
               f"{_fmt(m['ratio_observer_predictor'], '9.3f')} {m['frac_within_0p1_bar']:9.3f} "
-              f"{_fmt(m['convergence_s'], '7.2f')} {m['slip_rms_rpm']:9.2f} {m['slip_rms_rpm_cascade']:8.2f}")
+              f"{_fmt(m['convergence_s'], '7.2f')} {m['slip_rms_rpm']:9.2f} {m['slip_rms_rpm_cascade']:8.2f} "
+              f"{m['mse_kalman']:9.5f}")
     print("paper (combined): observer/predictor MSE ~0.63; acceptance: " +
           ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in acceptance.items()))
 
@@ -175,7 +177,8 @@ def _one_draw(job):
     rows = run_lockstep(cfg, scenario, None).tcu.rows
     m = estimator_metrics(rows, cfg.tcu.cycle_s)
     return {**draw, "rms_observer": math.sqrt(m["mse_observer"]), "rms_luenberger": math.sqrt(m["mse_luenberger"]),
-            "rms_predictor": math.sqrt(m["mse_predictor"]), "diverged": m["diverged"]}
+            "rms_predictor": math.sqrt(m["mse_predictor"]), "rms_kalman": math.sqrt(m["mse_kalman"]),
+            "diverged": m["diverged"]}
 
 
 def run_montecarlo(args) -> int:
@@ -191,7 +194,7 @@ def run_montecarlo(args) -> int:
         with ProcessPoolExecutor(max_workers=workers) as pool:
             draws = list(pool.map(_one_draw, jobs))
     summary = {}
-    for key in ("rms_observer", "rms_luenberger", "rms_predictor"):
+    for key in ("rms_observer", "rms_luenberger", "rms_predictor", "rms_kalman"):
         x = np.asarray([d[key] for d in draws])
         summary[key] = {"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)),
                         "max": float(np.max(x))}

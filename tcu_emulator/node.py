@@ -26,7 +26,7 @@ STATUS_INIT, STATUS_CONVERGING, STATUS_VALID, STATUS_INPUT_INVALID = 0, 1, 2, 3
 SIGNAL_COLUMNS = ("t_s", "slip_rpm", "target_slip_rpm", "duty_pct", "pressure_true_bar", "pressure_est_bar",
                   "pressure_pred_bar", "pressure_luen_bar", "pressure_demand_bar", "engine_speed_rpm",
                   "turbine_speed_rpm", "engine_torque_est_nm", "vehicle_speed_kph", "gear", "mode",
-                  "inputs_valid", "late")
+                  "inputs_valid", "late", "pressure_kf_bar")
 
 
 @dataclass(frozen=True)
@@ -100,7 +100,7 @@ class TcuNode:
     """
 
     def __init__(self, bus: can.BusABC, codec, params: TcuParams, drivetrain, actuator_model, controller,
-                 predictor, target_slip_rpm, observer=None, luenberger=None, duty_schedule=None,
+                 predictor, target_slip_rpm, observer=None, luenberger=None, duty_schedule=None, kalman=None,
                  frame_log: can.Listener | None = None, initial_pressure_error_bar: float = 0.0,
                  pressure_loop=None, model_kind: str = "hammerstein"):
         self.bus = bus
@@ -113,6 +113,8 @@ class TcuNode:
         self.predictor = predictor
         self.observer = observer
         self.luenberger = luenberger
+        self.kalman = kalman
+        self.pressure_kf_bar = math.nan
         self.target_slip_rpm = target_slip_rpm
         self.duty_schedule = duty_schedule
         self.frame_log = frame_log
@@ -209,13 +211,13 @@ class TcuNode:
 
         # estimators see only CAN inputs and the TCU's own duty; their design follows the CAN gear
         if valid:
-            for est in (self.observer, self.luenberger):
+            for est in (self.observer, self.luenberger, self.kalman):
                 if est is not None and hasattr(est, "select"):
                     est.select(inputs.gear)
         if valid and not self.estimating and self.predictor is not None:
             self.predictor.reset(None, duty)
             start = self.initial_pressure_error_bar
-            for est in (self.observer, self.luenberger):
+            for est in (self.observer, self.luenberger, self.kalman):
                 if est is not None:
                     est.reset(slip_radps, start)
             self.estimating = True
@@ -230,6 +232,8 @@ class TcuNode:
                     self.pressure_est_bar = self.observer.step(slip_radps, v, f)
                 if self.luenberger is not None:
                     self.pressure_luen_bar = self.luenberger.step(slip_radps, v, f)
+                if self.kalman is not None:
+                    self.pressure_kf_bar = self.kalman.step(slip_radps, v, f)
             if self.observer is None:
                 self.pressure_est_bar = self.pressure_pred_bar
         else:
@@ -242,7 +246,7 @@ class TcuNode:
         row = (t_s, inputs.slip_rpm, target, duty, self.bench_pressure_bar, self.pressure_est_bar,
                self.pressure_pred_bar, self.pressure_luen_bar, demand, inputs.engine_speed_rpm,
                inputs.turbine_speed_rpm, inputs.engine_torque_est_nm, inputs.vehicle_speed_kph, inputs.gear,
-               self.mode, int(valid), int(late))
+               self.mode, int(valid), int(late), self.pressure_kf_bar)
         self.rows.append(row)
         self.k += 1
         return row

@@ -171,7 +171,7 @@ class RobustObserver:
         self.pressure_bar = float(pressure_bar)
         self.innovation_radps = 0.0
 
-    def adopt_state(self, other: "RobustObserver") -> None:
+    def adopt_state(self, other: RobustObserver) -> None:
         """Continue from ``other``'s estimate (same actuator model, e.g. the design of another gear)."""
         self._x1, self._x2, self._x3 = other._x1, other._x2, other._x3
         self._v_prev, self._y_prev, self._f_prev, self._have_f = other._v_prev, other._y_prev, other._f_prev, \

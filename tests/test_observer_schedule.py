@@ -9,7 +9,7 @@ CFG = load_bench_config()
 
 
 def test_designs_follow_the_gear_and_keep_the_estimate():
-    robust, luen = build_observers(CFG, load_tcu_actuator_model(CFG))
+    robust, luen, kalman = build_observers(CFG, load_tcu_actuator_model(CFG))
     inertias = [robust.by_gear[g].design.mech.inertia_vehicle_kgm2 for g in (1, 2, 3, 4)]
     assert inertias == pytest.approx(list(CFG.calibration.vehicle_inertia_by_gear_kgm2))
     robust.select(3)
@@ -23,3 +23,15 @@ def test_designs_follow_the_gear_and_keep_the_estimate():
     robust.select(9)  # a gear without a design keeps the current one
     assert robust.gear == 4
     assert all(luen.by_gear[g].eta == 0.0 < robust.by_gear[g].eta for g in (1, 2, 3, 4))  # Luenberger: eta = 0
+
+
+def test_kalman_is_scheduled_too_and_carries_its_state():
+    _, _, kalman = build_observers(CFG, load_tcu_actuator_model(CFG))
+    kalman.select(2)
+    kalman.reset(5.0, 0.5)
+    for _ in range(10):
+        kalman.step(5.0, 2.0, 50.0)
+    before = list(kalman.current.x)
+    kalman.select(3)
+    assert kalman.current.x == before
+    assert kalman.by_gear[1].design.beta > kalman.by_gear[4].design.beta  # beta = k_c (1/I_e + 1/I_v)

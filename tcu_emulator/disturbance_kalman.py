@@ -1,0 +1,115 @@
+"""A further estimator beside the paper's observer: steady-state Kalman filter with a disturbance state.
+
+DESIGN.md §4 invites estimators on the same model. State ``x = [y, x2, x3, w]``: slip (rad/s), the identified
+actuator in observer canonical form (P_c = x2 + d v, bar), and ``w`` (rad/s^2), the lumped uncertainty W of
+the slip row modelled as a random walk, so a slowly varying torque/parameter error is estimated instead of
+being read as pressure:
+
+    y'  = -alpha y - beta (x2 + d v) + f + w
+    x2' = -a1 x2 + x3 + b1 v,   x3' = -a2 x2 + b2 v,   w' = noise
+
+Discretised once with a zero-order hold over the TCU period (inputs v, f of the period that ended); the
+steady-state gain comes from the discrete Riccati equation (scipy, at design time only). The runtime class
+uses plain floats: no numpy, no scipy in the 100 Hz loop.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class KalmanTuning:
+    """Noise levels, standard deviations per TCU period (units of each state), and slip measurement noise."""
+
+    slip_process_radps: float = 0.3      # white torque-estimate error ~ +-10 N m / I_e over 10 ms
+    pressure_process_bar: float = 0.01   # actuator-model error per period
+    x3_process: float = 1.0              # bar/s
+    disturbance_process_radps2: float = 2.0  # random-walk step of W per period
+    slip_measurement_radps: float = 0.01     # 0.1 rpm CAN resolution
+
+
+@dataclass(frozen=True)
+class KalmanDesign:
+    """Discrete model and steady-state gain (row-major 4x4 ``phi``, 4x2 ``gamma`` for [v, f], 4 ``gain``)."""
+
+    phi: tuple[tuple[float, ...], ...]
+    gamma: tuple[tuple[float, float], ...]
+    gain: tuple[float, ...]
+    d: float
+    beta: float
+    dt_s: float
+
+
+def design_kalman(actuator, alpha_per_s: float, beta_radps2_per_bar: float, dt_s: float,
+                  tuning: KalmanTuning = KalmanTuning()) -> KalmanDesign:
+    """ZOH discretisation and steady-state Kalman gain for the augmented model (imports scipy)."""
+    import numpy as np
+    from scipy.linalg import expm, solve_discrete_are
+
+    b1, b2, a1, a2, d = actuator.b1, actuator.b2, actuator.a1, actuator.a2, actuator.d
+    beta = beta_radps2_per_bar
+    a = np.array([[-alpha_per_s, -beta, 0.0, 1.0],
+                  [0.0, -a1, 1.0, 0.0],
+                  [0.0, -a2, 0.0, 0.0],
+                  [0.0, 0.0, 0.0, 0.0]])
+    b = np.array([[-beta * d, 1.0], [b1, 0.0], [b2, 0.0], [0.0, 0.0]])  # inputs [v, f]
+    n, m = a.shape[0], b.shape[1]
+    big = np.zeros((n + m, n + m))
+    big[:n, :n], big[:n, n:] = a, b
+    e = expm(big * dt_s)  # [[Phi, Gamma], [0, I]]
+    phi, gamma = e[:n, :n], e[:n, n:]
+    c = np.array([[1.0, 0.0, 0.0, 0.0]])
+    q = np.diag([tuning.slip_process_radps, tuning.pressure_process_bar, tuning.x3_process,
+                 tuning.disturbance_process_radps2]) ** 2
+    r = np.array([[tuning.slip_measurement_radps**2]])
+    p = solve_discrete_are(phi.T, c.T, q, r)  # a priori error covariance
+    gain = p @ c.T @ np.linalg.inv(c @ p @ c.T + r)
+    closed = (np.eye(n) - gain @ c) @ phi
+    if np.max(np.abs(np.linalg.eigvals(closed))) >= 1.0:
+        raise ValueError("Kalman design: the error dynamics are not stable")
+    return KalmanDesign(tuple(map(tuple, phi.tolist())), tuple(map(tuple, gamma.tolist())),
+                        tuple(gain.ravel().tolist()), float(d), float(beta), float(dt_s))
+
+
+class DisturbanceKalman:
+    """Runtime filter: ``reset(slip_radps, pressure_bar)``, ``step(slip_radps, v, f_radps2) -> P_c bar``.
+
+    ``step`` gets this cycle's slip and this cycle's commanded ``v``; the prediction uses the previous
+    cycle's ``v`` and ``f`` (held over the period that just ended), like ``RobustObserver``.
+    """
+
+    def __init__(self, design: KalmanDesign):
+        self.design = design
+        self._phi = design.phi
+        self._gamma = design.gamma
+        self._k = design.gain
+        self.x = [0.0, 0.0, 0.0, 0.0]
+        self._v = 0.0
+        self._f = 0.0
+        self.pressure_bar = 0.0
+
+    def reset(self, slip_radps: float, pressure_bar: float = 0.0) -> None:
+        self.x = [float(slip_radps), float(pressure_bar), 0.0, 0.0]
+        self._v = 0.0
+        self._f = 0.0
+        self.pressure_bar = float(pressure_bar)
+
+    def step(self, slip_radps: float, v: float, f_radps2: float) -> float:
+        phi, gamma, k, x = self._phi, self._gamma, self._k, self.x
+        v_prev, f_prev = self._v, self._f
+        pred = [phi[i][0] * x[0] + phi[i][1] * x[1] + phi[i][2] * x[2] + phi[i][3] * x[3]
+                + gamma[i][0] * v_prev + gamma[i][1] * f_prev for i in range(4)]
+        innovation = slip_radps - pred[0]
+        self.x = [pred[i] + k[i] * innovation for i in range(4)]
+        self._v, self._f = v, f_radps2
+        self.pressure_bar = self.x[1] + self.design.d * v
+        return self.pressure_bar
+
+    def adopt_state(self, other: DisturbanceKalman) -> None:
+        """Continue from ``other``'s estimate (the design of another gear)."""
+        self.x = list(other.x)
+        self._v, self._f, self.pressure_bar = other._v, other._f, other.pressure_bar
+
+    @property
+    def disturbance_radps2(self) -> float:
+        return self.x[3]
