@@ -209,6 +209,37 @@ def run_montecarlo(args) -> int:
     return 1 if result["diverged"] else 0
 
 
+# -- design trade-off --------------------------------------------------------------------------------
+def run_tradeoff(args) -> int:
+    """Sweep the observer design (p11 scale x boundary layer eps) over scenarios: rejecting W vs correcting
+    the actuator-model error (README "The observer")."""
+    from .run import run_lockstep
+    from .scenario import load_scenario
+
+    cfg = load_bench_config(args.config)
+    scenarios = [load_scenario(name) for name in args.scenarios]
+    grid = []
+    for p11_scale in args.p11_scales:
+        for eps in args.eps:
+            oc = dataclasses.replace(cfg.observer, p11_scale=p11_scale, eps_radps=eps)
+            point_cfg = dataclasses.replace(cfg, observer=oc)
+            per = {}
+            for scenario in scenarios:
+                m = estimator_metrics(run_lockstep(point_cfg, scenario, None).tcu.rows, cfg.tcu.cycle_s)
+                per[scenario.name] = {k: m[k] for k in ("mse_observer", "mse_luenberger", "mse_predictor",
+                                                         "mse_kalman", "ratio_observer_predictor",
+                                                         "ratio_luenberger_predictor")}
+            grid.append({"p11_scale": p11_scale, "eps_radps": eps, "scenarios": per})
+    os.makedirs(args.out, exist_ok=True)
+    recorder.write_json(os.path.join(args.out, "tradeoff.json"), {"grid": grid})
+    print(f"{'p11 x':>6} {'eps':>5}  " + "  ".join(f"{s.name + ' robust/luen/pred':>44}" for s in scenarios))
+    for point in grid:
+        cells = "  ".join(f"{m['mse_observer']:14.5f}{m['mse_luenberger']:15.5f}{m['mse_predictor']:15.5f}"
+                          for m in point["scenarios"].values())
+        print(f"{point['p11_scale']:6g} {point['eps_radps']:5g}  {cells}")
+    return 0
+
+
 def add_subparser(subparsers) -> None:
     p = subparsers.add_parser("study", help="batch studies: 'paper' (Sec. 5 scenarios), 'montecarlo'")
     sub = p.add_subparsers(dest="study", required=True, parser_class=type(p))
@@ -226,3 +257,10 @@ def add_subparser(subparsers) -> None:
     q.add_argument("--seed", type=int, default=1)
     q.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")
     q.set_defaults(func=run_montecarlo)
+    q = sub.add_parser("tradeoff", help="observer design sweep (p11 scale x eps) -> tradeoff.json")
+    q.add_argument("--out", required=True)
+    q.add_argument("--config")
+    q.add_argument("--scenarios", nargs="+", default=["paper-combined", "initial-error"])
+    q.add_argument("--p11-scales", nargs="+", type=float, default=[1.0, 10.0, 100.0])
+    q.add_argument("--eps", nargs="+", type=float, default=[0.5, 5.0], help="boundary layers (rad/s)")
+    q.set_defaults(func=run_tradeoff)

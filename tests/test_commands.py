@@ -70,3 +70,13 @@ print(sorted(m for m in sys.modules if m == "scipy" or m.startswith("scipy.")))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_tradeoff_sweep_applies_each_design(tmp_path):
+    assert main(["study", "tradeoff", "--out", str(tmp_path), "--scenarios", "initial-error",
+                 "--p11-scales", "1", "10", "--eps", "0.5"]) == 0
+    grid = json.loads((tmp_path / "tradeoff.json").read_text())["grid"]
+    assert [(g["p11_scale"], g["eps_radps"]) for g in grid] == [(1.0, 0.5), (10.0, 0.5)]
+    a, b = (g["scenarios"]["initial-error"] for g in grid)
+    assert a["mse_predictor"] == b["mse_predictor"]        # the predictor does not depend on the design
+    assert b["mse_luenberger"] < 0.5 * a["mse_luenberger"]  # stronger pressure gains: nominal car corrected
