@@ -92,12 +92,16 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
         scheduler = PeriodicScheduler(period, clock, t0_s=0.0)
         n_cycles = int(round(scenario.duration_s / period))
         plant_node.publish(0.0)
-        for _ in range(n_cycles):
-            timing = scheduler.wait_next()
-            t = timing.due_s
-            tcu.cycle(t, late=timing.missed_before > 0)
-            plant_node.tick(t)
-            clock.advance(period)
+        interrupted = False
+        try:
+            for _ in range(n_cycles):
+                timing = scheduler.wait_next()
+                t = timing.due_s
+                tcu.cycle(t, late=timing.missed_before > 0)
+                plant_node.tick(t)
+                clock.advance(period)
+        except KeyboardInterrupt:  # keep what was computed: write the run directory, then report
+            interrupted = True
     finally:
         if writer is not None:
             writer.stop()
@@ -105,11 +109,15 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
         tcu_bus.shutdown()
     timing = {"period_us": period_statistics_us(scheduler.periods_us), "deadline_misses": scheduler.deadline_misses,
               "clock": "simulated"}
-    summary = _summary(scenario, "lockstep", f"virtual:{channel}", scenario.duration_s, tcu, timing,
-                       tcu.tx_frames + plant_node.tx_frames, [tcu.receiver.stats, plant_node.receiver.stats])
+    duration_s = round(len(tcu.rows) * period, 6) if interrupted else scenario.duration_s
+    summary = _summary(scenario, "lockstep", f"virtual:{channel}", duration_s, tcu, timing,
+                       tcu.tx_frames + plant_node.tx_frames, [tcu.receiver.stats, plant_node.receiver.stats],
+                       {"interrupted": interrupted})
     if out_dir and write_files:
         recorder.write_signals_csv(os.path.join(out_dir, "signals.csv"), tcu.rows)
         recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
+    if interrupted:
+        raise KeyboardInterrupt
     return LockstepResult(summary, tcu, plant_node)
 
 
