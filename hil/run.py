@@ -154,12 +154,13 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     started = not wait_for_tcu
     sim_t = 0.0
     ticks = 0
+    failure = None
     _install_stop_handlers()
     try:
         while clock.now() - t0 < duration_s:
             timing = scheduler.wait_next()
             if not started:
-                node._drain_bus(sim_t)
+                node.receive_commands(sim_t)
                 started = node.last_command_s > -1.0
                 node.publish(sim_t)
                 if started:
@@ -171,9 +172,16 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
                 ticks += 1
     except _Stop:
         pass
+    except (can.CanError, OSError) as exc:  # the bus went away: report it after writing the results
+        failure = f"bus failed after {ticks} ticks: {exc}"
     finally:
-        bus.shutdown()
-    result = {"ticks": ticks, "sim_time_s": sim_t, "tx": node.tx_frames,
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            bus.shutdown()
+        except (can.CanError, OSError):
+            pass
+    result = {"ticks": ticks, "sim_time_s": sim_t, "tx": node.tx_frames, "failure": failure,
               "receive": {"accepted": node.receiver.stats.accepted, "lost": node.receiver.stats.lost,
                           "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason)},
               "timing": {"period_us": period_statistics_us(scheduler.periods_us),
@@ -181,6 +189,8 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     if out_dir:
         os.makedirs(out_dir, exist_ok=True)
         recorder.write_json(os.path.join(out_dir, PLANT_RESULT_FILE), result)
+    if failure:
+        raise RuntimeError(failure)
     return result
 
 

@@ -47,7 +47,8 @@ class PlantNode:
         self.stamp_offset_s = 0.0  # added to node time for frame timestamps (epoch in real time)
         self.engine_torque_estimate_nm = 0.0
 
-    def _drain_bus(self, t_s: float) -> None:
+    def receive_commands(self, t_s: float) -> None:
+        """Apply every TCC command waiting on the bus (the last valid one wins)."""
         while True:
             msg = self.bus.recv(timeout=0.0)
             if msg is None:
@@ -68,7 +69,7 @@ class PlantNode:
 
     def tick(self, t_s: float) -> None:
         plant = self.plant
-        self._drain_bus(t_s)
+        self.receive_commands(t_s)
         if t_s - self.last_command_s > self.params.command_timeout_s:
             plant.inputs.duty_pct = 0.0
         throttle, grade, gear = self.environment(t_s)
