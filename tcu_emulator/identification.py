@@ -509,18 +509,9 @@ def fit_hammerstein(
     x = du / scale
     w = np.stack([x**j * du for j in range(m)])  # (m, N): basis inputs w_j = x^j (u - u_off)
 
-    n0 = max(na, nb)
-
     def sim_cost(a_: np.ndarray, b_: np.ndarray, c_: np.ndarray) -> float:
         """Free-run simulation MSE on the fitting data (measured initial conditions)."""
-        af = np.concatenate([[1.0], a_])
-        bf = np.concatenate([[0.0], b_])
-        v = c_ @ w
-        zi = scipy.signal.lfiltic(bf, af, y[n0 - 1 :: -1], v[n0 - 1 :: -1])
-        with np.errstate(over="ignore", invalid="ignore"):
-            out, _ = scipy.signal.lfilter(bf, af, v[n0:], zi=zi)
-            err = float(np.mean((y[n0:] - out) ** 2))
-        return err if math.isfinite(err) else math.inf
+        return _free_run_mse(np.concatenate([[1.0], a_]), np.concatenate([[0.0], b_]), c_ @ w, y)
 
     a, b, c, _ = _hammerstein_ls(y, w, na, nb, n_iter)
     if method == "sm":

@@ -114,6 +114,7 @@ class TcuNode:
         self.observer = observer
         self.luenberger = luenberger
         self.kalman = kalman
+        self._gear_scheduled = tuple(e for e in (observer, luenberger, kalman) if hasattr(e, "select"))
         self.pressure_kf_bar = math.nan
         self.target_slip_rpm = target_slip_rpm
         self.duty_schedule = duty_schedule
@@ -211,9 +212,8 @@ class TcuNode:
 
         # estimators see only CAN inputs and the TCU's own duty; their design follows the CAN gear
         if valid:
-            for est in (self.observer, self.luenberger, self.kalman):
-                if est is not None and hasattr(est, "select"):
-                    est.select(inputs.gear)
+            for est in self._gear_scheduled:
+                est.select(inputs.gear)
         if valid and not self.estimating and self.predictor is not None:
             self.predictor.reset(None, duty)
             start = self.initial_pressure_error_bar
