@@ -11,13 +11,15 @@ from dataclasses import dataclass, field
 
 import can
 
+from tcc_can import messages
+
 from .actuator import solenoid_pressure_bar
 from .torque_converter import RADPS_TO_RPM
 
-MSG_SPEEDS = "PT_Speeds"
-MSG_ENGINE_TORQUE = "PT_EngineTorque"
-MSG_PRESSURE_TRUE = "BENCH_PressureTrue"
-MSG_TCC_COMMAND = "TCU_TccCommand"
+MSG_SPEEDS = messages.SPEEDS
+MSG_ENGINE_TORQUE = messages.ENGINE_TORQUE
+MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
+MSG_TCC_COMMAND = messages.TCC_COMMAND
 MODE_OPEN = 0
 
 

@@ -11,17 +11,18 @@ from dataclasses import dataclass, field
 
 import can
 
+from tcc_can import messages
+from tcc_can.e2e import STATES, VALID, E2EStateMachine, E2ESupervisionParams
 from tcu_emulator.diagnosis import STATE_CODES as DIAG_STATE_CODES
-from tcu_emulator.e2e_supervision import STATES, VALID, E2EStateMachine, E2ESupervisionParams
 
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
 KPH_PER_MPS = 3.6
 
-MSG_SPEEDS = "PT_Speeds"
-MSG_ENGINE_TORQUE = "PT_EngineTorque"
-MSG_PRESSURE_TRUE = "BENCH_PressureTrue"
-MSG_TCC_COMMAND = "TCU_TccCommand"
-MSG_OBSERVER = "TCU_Observer"
+MSG_SPEEDS = messages.SPEEDS
+MSG_ENGINE_TORQUE = messages.ENGINE_TORQUE
+MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
+MSG_TCC_COMMAND = messages.TCC_COMMAND
+MSG_OBSERVER = messages.OBSERVER
 
 MODE_OPEN, MODE_SLIP_CONTROL, MODE_LOCK, MODE_IDENTIFICATION, MODE_FIXED_DUTY = 0, 1, 2, 3, 4
 STATUS_INIT, STATUS_CONVERGING, STATUS_VALID, STATUS_INPUT_INVALID = 0, 1, 2, 3

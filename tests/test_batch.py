@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from hil.batch_cmd import CSV_COLUMNS
 from hil.cli import main
+from hil.commands.batch import CSV_COLUMNS
 
 
 def _plan(tmp_path, text, name="plan.yaml"):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hil.cli import main
-from hil.recorder import read_signals_csv
+from hil.core.recorder import read_signals_csv
 
 
 def test_lockstep_run_writes_contract_files(tmp_path, capsys):

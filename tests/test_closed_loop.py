@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from cantools.autosar.end_to_end import check_profile2_crc
 
-from hil.codec import DEFAULT_DBC_PATH, Codec
-from hil.config import load_bench_config
-from hil.run import run_lockstep
-from hil.scenario import load_scenario, scenario_from_mapping
+from hil.core.config import load_bench_config
+from hil.core.scenario import load_scenario, scenario_from_mapping
+from hil.engines.lockstep import run_lockstep
+from tcc_can.codec import DEFAULT_DBC_PATH, Codec
 
 CFG = load_bench_config()
 
@@ -64,7 +64,7 @@ def test_lockstep_is_deterministic():
 
 def test_fail_safe_opens_clutch_without_plant_frames():
     """A TCU that stops hearing the plant falls back to duty 0 (clutch open) within the input timeout."""
-    from hil.assembly import build_tcu_node
+    from hil.core.tcu_assembly import build_tcu_node
     scenario = scenario_from_mapping({"name": "silent", "duration_s": 1.0}, "<test>")
     bus = can.Bus(interface="virtual", channel="silent-test", receive_own_messages=False)
     try:

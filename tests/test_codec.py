@@ -6,7 +6,7 @@ from cantools.autosar.end_to_end import check_profile2_crc
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hil.codec import DEFAULT_DBC_PATH, REJECT_COUNTER_REPEAT, REJECT_CRC, REJECT_DLC, REJECT_SEQUENCE, Codec
+from tcc_can.codec import DEFAULT_DBC_PATH, REJECT_COUNTER_REPEAT, REJECT_CRC, REJECT_DLC, REJECT_SEQUENCE, Codec
 
 CODEC = Codec.from_dbc()
 DB = cantools.database.load_file(DEFAULT_DBC_PATH)

@@ -48,28 +48,22 @@ def test_study_paper_writes_study_json_and_reports_missed_targets(tmp_path):
     assert (tmp_path / "initial-error" / "summary.json").exists()
 
 
-def test_real_time_tcu_process_never_imports_scipy(tmp_path):
+def test_hil_tcu_process_imports_neither_scipy_nor_the_plant(tmp_path):
     """The TCU process (CLI parser + node built from a design file) keeps scipy out of its 100 Hz loop."""
     import subprocess
     import sys
     assert main(["design-observer", "--out", str(tmp_path)]) == 0
+    # the real process: 'hil tcu' on a virtual bus for 5 cycles; its module set printed at exit
     code = f"""
-import sys, can
-from hil.cli import build_parser
-from hil.assembly import build_tcu_node
-from hil.codec import Codec
-from hil.config import load_bench_config
-from hil.scenario import load_scenario
-build_parser()
-bus = can.Bus(interface="virtual", channel="scipy-check")
-node = build_tcu_node(load_bench_config(), load_scenario("slip-steps"), bus, Codec.from_dbc(),
-                      observer_design_file={str(tmp_path / "observer.yaml")!r})
-node.cycle(0.0)
-bus.shutdown()
-print(sorted(m for m in sys.modules if m == "scipy" or m.startswith("scipy.")))
+import atexit, sys
+atexit.register(lambda: print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "plant_sim"))))
+from hil.cli import main
+sys.exit(main(["tcu", "-i", "virtual", "-c", "import-check", "--duration", "0.05", "--out", {str(tmp_path / "run")!r},
+               "--observer-design", {str(tmp_path / "observer.yaml")!r}]))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]", out.stdout
+    assert out.stdout.strip().splitlines()[0].startswith("tcu: 5 cycles"), out.stdout
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout  # neither scipy nor plant_sim loaded
 
 
 def test_tradeoff_sweep_applies_each_design(tmp_path):

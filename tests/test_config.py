@@ -1,8 +1,8 @@
 """Config: YAML -> frozen dataclasses; bad keys, types and ranges are one-line errors naming file and key."""
 import pytest
 
-from hil.config import ConfigError, load_bench_config
-from hil.scenario import load_scenario
+from hil.core.config import ConfigError, load_bench_config
+from hil.core.scenario import load_scenario
 
 
 def _write(tmp_path, text, name="bench.yaml"):

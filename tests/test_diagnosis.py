@@ -5,10 +5,10 @@ import json
 import pytest
 
 from hil.cli import main
-from hil.config import load_bench_config
-from hil.observer_setup import design_for_gear
-from hil.run import run_lockstep
-from hil.scenario import load_scenario
+from hil.core.config import load_bench_config
+from hil.core.observer_setup import design_for_gear
+from hil.core.scenario import load_scenario
+from hil.engines.lockstep import run_lockstep
 from tcu_emulator.actuator_model import load_actuator_model
 from tcu_emulator.diagnosis import CONFIRMED, PASSED, PENDING, ActuatorMonitor, UncertaintyBound
 

@@ -156,9 +156,9 @@ class _SpyEstimator:
 def test_tcu_estimators_get_the_played_input(play_result):
     """With a play model the observers run on ``phi(u_p) (u_p - u_off)`` of the *played* duty, which the TCU's
     predictor computes: recomputed from the raw duty it would differ inside the hysteresis band."""
-    from hil.config import load_bench_config
-    from hil.run import run_lockstep
-    from hil.scenario import scenario_from_mapping
+    from hil.core.config import load_bench_config
+    from hil.core.scenario import scenario_from_mapping
+    from hil.engines.lockstep import run_lockstep
 
     model = idf.actuator_from_result(play_result, {"excitation": {}})
     spy = _SpyEstimator()

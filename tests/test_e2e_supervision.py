@@ -1,8 +1,8 @@
 """AUTOSAR E2E supervision state machine (E2E_SMCheck) on sequences of check statuses."""
 import pytest
 
-from tcu_emulator import e2e_supervision as e2e
-from tcu_emulator.e2e_supervision import E2EStateMachine, E2ESupervisionParams
+from tcc_can import e2e
+from tcc_can.e2e import E2EStateMachine, E2ESupervisionParams
 
 P = E2ESupervisionParams()  # window 6; init: 3 OK, <= 1 error; valid: >= 2 OK, <= 1 error; invalid: 4 OK, 0 errors
 

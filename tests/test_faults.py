@@ -2,12 +2,12 @@
 import numpy as np
 import pytest
 
-from hil.codec import Codec
-from hil.config import ConfigError, load_bench_config
-from hil.faults import Fault, FaultInjector
-from hil.run import run_lockstep
-from hil.scenario import scenario_from_mapping
-from tcu_emulator import e2e_supervision as e2e
+from hil.core.config import ConfigError, load_bench_config
+from hil.core.faults import Fault, FaultInjector
+from hil.core.scenario import scenario_from_mapping
+from hil.engines.lockstep import run_lockstep
+from tcc_can import e2e
+from tcc_can.codec import Codec
 from tcu_emulator.node import E2E_STATE_CODES, MODE_OPEN, MODE_SLIP_CONTROL, SIGNAL_COLUMNS
 
 CODEC = Codec.from_dbc()

@@ -621,7 +621,7 @@ def test_identify_with_staircase_selects_degree_on_static_data_and_writes_it(tmp
 
 
 def test_identify_cmd_staircase_schedule_windows_hold_the_levels():
-    from hil import identify_cmd
+    from hil.commands import identify as identify_cmd
 
     duty, levels, windows, part = identify_cmd.staircase_schedule(40.0, 90.0, 2.5, 0.01, 61.0, 1000)
     assert part == slice(1000, 1000 + 43 * 50)  # one hold at 37.5 % first, then 42 levels of 0.5 s

@@ -7,9 +7,9 @@ import yaml
 from scipy import signal
 
 from hil.cli import main
-from hil.config import load_bench_config
-from hil.run import run_lockstep
-from hil.scenario import scenario_from_mapping
+from hil.core.config import load_bench_config
+from hil.core.scenario import scenario_from_mapping
+from hil.engines.lockstep import run_lockstep
 from tcu_emulator.actuator_model import load_actuator_model
 from tcu_emulator.identification import multisine
 

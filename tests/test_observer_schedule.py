@@ -1,9 +1,9 @@
 """Gear scheduling: one observer design per gear, chosen by the gear on CAN, estimate carried across."""
 import pytest
 
-from hil.assembly import load_tcu_actuator_model
-from hil.config import load_bench_config
-from hil.observer_setup import build_observers
+from hil.core.config import load_bench_config
+from hil.core.observer_setup import build_observers
+from hil.core.tcu_assembly import load_tcu_actuator_model
 
 CFG = load_bench_config()
 

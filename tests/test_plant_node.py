@@ -1,10 +1,10 @@
 """The plant node on a bus: what it publishes per period."""
 import can
 
-from hil.assembly import build_plant_node
-from hil.codec import Codec
-from hil.config import load_bench_config
-from hil.scenario import load_scenario
+from hil.core.config import load_bench_config
+from hil.core.plant_assembly import build_plant_node
+from hil.core.scenario import load_scenario
+from tcc_can.codec import Codec
 
 
 def test_catch_up_ticks_integrate_without_a_burst_of_frames():

@@ -1,15 +1,14 @@
 """``hil replay``: the TCU's estimators on a recorded CAN log reproduce the recording's estimates."""
-import json
 
 import can
 import pytest
 
 from hil.cli import main
-from hil.codec import Codec
-from hil.config import load_bench_config
-from hil.replay import run_replay
-from hil.run import run_lockstep
-from hil.scenario import scenario_from_mapping
+from hil.core.config import load_bench_config
+from hil.core.scenario import scenario_from_mapping
+from hil.engines.lockstep import run_lockstep
+from hil.engines.replay import run_replay
+from tcc_can.codec import Codec
 
 CFG = load_bench_config()
 SCENARIO = scenario_from_mapping({"name": "rec", "duration_s": 3.0, "gear": 3, "throttle_pct": [[0, 35]],

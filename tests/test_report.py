@@ -4,9 +4,9 @@ import json
 import pytest
 
 from hil.cli import main
-from hil.config import load_bench_config
-from hil.run import run_lockstep
-from hil.scenario import scenario_from_mapping
+from hil.core.config import load_bench_config
+from hil.core.scenario import scenario_from_mapping
+from hil.engines.lockstep import run_lockstep
 
 
 @pytest.fixture(scope="module")

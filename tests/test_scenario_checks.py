@@ -4,8 +4,8 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from hil.cli import main
-from hil.config import ConfigError
-from hil.scenario_checks import Check, checks_from_list, evaluate
+from hil.core.checks import Check, checks_from_list, evaluate
+from hil.core.config import ConfigError
 
 SUMMARY = {"slip_error_rpm": {"steady_rms": 0.36}, "frames": {"rejected": 0}, "scenario": "x"}
 
@@ -87,7 +87,7 @@ def test_bad_variation_or_fault_message_and_duplicate_names_stop_before_any_run(
 
 
 def test_control_characters_do_not_break_the_junit_file(tmp_path):
-    from hil.scenario_checks import junit_xml
+    from hil.studies.scenario_tests import junit_xml
 
     path = tmp_path / "j.xml"
     junit_xml([{"scenario": "s\x01", "failures": ["ctl\x01x <&> failed"], "passed": [], "time_s": 0.1}]).write(

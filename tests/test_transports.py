@@ -2,16 +2,16 @@
 import json
 import os
 import subprocess
-import time
 import sys
+import time
 
 import can
 import cantools
 import numpy as np
 import pytest
 
-from hil.bus import free_loopback_port, socketcan_available
-from hil.codec import DEFAULT_DBC_PATH
+from hil.core.bus import free_loopback_port, socketcan_available
+from tcc_can.codec import DEFAULT_DBC_PATH
 
 PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SOCKETCAN_OK, SOCKETCAN_WHY = socketcan_available()

@@ -7,7 +7,7 @@ bus=""
 if [ -e /sys/class/net/vcan0 ]; then
   bus=vcan0
 else
-  reason=$("$BIN/python" -c 'from hil.bus import socketcan_available as s; ok, why = s(); print("" if ok else why)')
+  reason=$("$BIN/python" -c 'from hil.core.bus import socketcan_available as s; ok, why = s(); print("" if ok else why)')
   if [ -z "$reason" ]; then
     { modprobe vcan && ip link add dev vcan0 type vcan && ip link set up vcan0; } 2>/dev/null && bus=vcan0 \
       || reason="could not create vcan0 (modprobe vcan / ip link add failed; need root and the vcan module)"

@@ -14,10 +14,12 @@ import os
 
 import numpy as np
 
+from hil.core import recorder
+from hil.core.config import load_bench_config
+from hil.core.scenario import load_scenario
+from hil.engines.lockstep import run_lockstep
+from hil.engines.pool import map_runs
 from tcu_emulator.node import SIGNAL_COLUMNS
-
-from . import recorder
-from .config import load_bench_config
 
 PAPER_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "passenger-load", "initial-error")
 SETTLE_S = 1.0
@@ -70,9 +72,6 @@ def _slip_rms(rows) -> float:
 
 
 def run_paper(args) -> int:
-    from .run import run_lockstep
-    from .scenario import load_scenario
-
     cfg = load_bench_config(args.config)
     os.makedirs(args.out, exist_ok=True)
     results, traces = {}, {}
@@ -164,8 +163,6 @@ def _draw(rng: np.random.Generator, cfg) -> dict:
 
 def _one_draw(job):
     config_path, scenario_name, duration_s, draw = job
-    from .run import run_lockstep
-    from .scenario import load_scenario
 
     cfg = load_bench_config(config_path)
     base = load_scenario(scenario_name)
@@ -182,8 +179,6 @@ def _one_draw(job):
 
 
 def run_montecarlo(args) -> int:
-    from .parallel import map_runs
-
     cfg = load_bench_config(args.config)
     rng = np.random.default_rng(args.seed)
     jobs = [(args.config, args.scenario, args.duration, _draw(rng, cfg)) for _ in range(args.draws)]
@@ -208,8 +203,6 @@ def run_montecarlo(args) -> int:
 def run_tradeoff(args) -> int:
     """Sweep the observer design (p11 scale x boundary layer eps) over scenarios: rejecting W vs correcting
     the actuator-model error (README "The observer")."""
-    from .run import run_lockstep
-    from .scenario import load_scenario
 
     cfg = load_bench_config(args.config)
     scenarios = [load_scenario(name) for name in args.scenarios]
@@ -233,32 +226,3 @@ def run_tradeoff(args) -> int:
                           for m in point["scenarios"].values())
         print(f"{point['p11_scale']:6g} {point['eps_radps']:5g}  {cells}")
     return 0
-
-
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("study", help="batch studies: 'paper' (Sec. 5 scenarios), 'montecarlo', 'tradeoff', 'diagnosis'")
-    sub = p.add_subparsers(dest="study", required=True, parser_class=type(p))
-    q = sub.add_parser("paper", help="run the paper's scenarios in lockstep -> study.json")
-    q.add_argument("--out", required=True)
-    q.add_argument("--config")
-    q.add_argument("--scenarios", nargs="*", help=f"subset (default: {' '.join(PAPER_SCENARIOS)})")
-    q.set_defaults(func=run_paper)
-    q = sub.add_parser("montecarlo", help="parameter draws inside the design ranges -> montecarlo.json")
-    q.add_argument("--out", required=True)
-    q.add_argument("--config")
-    q.add_argument("--scenario", default="paper-combined")
-    q.add_argument("--draws", type=int, default=200)
-    q.add_argument("--duration", type=float, default=10.0)
-    q.add_argument("--seed", type=int, default=1)
-    q.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")
-    q.set_defaults(func=run_montecarlo)
-    q = sub.add_parser("tradeoff", help="observer design sweep (p11 scale x eps) -> tradeoff.json")
-    q.add_argument("--out", required=True)
-    q.add_argument("--config")
-    q.add_argument("--scenarios", nargs="+", default=["paper-combined", "initial-error"])
-    q.add_argument("--p11-scales", nargs="+", type=float, default=[1.0, 10.0, 100.0])
-    q.add_argument("--eps", nargs="+", type=float, default=[0.5, 5.0], help="boundary layers (rad/s)")
-    q.set_defaults(func=run_tradeoff)
-    from .diagnosis_study import add_parser as add_diagnosis
-
-    add_diagnosis(sub)

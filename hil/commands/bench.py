@@ -15,8 +15,16 @@ import platform
 import statistics
 import time
 
-from . import recorder
-from .config import load_bench_config
+import can
+
+from hil.core import recorder
+from hil.core.config import load_bench_config
+from hil.core.plant_assembly import build_plant_node
+from hil.core.scenario import load_scenario
+from hil.core.tcu_assembly import build_tcu_node
+from hil.engines.lockstep import run_lockstep
+from plant_sim.actuator import ActuatorStepper
+from tcc_can.codec import Codec
 
 LOCKSTEP_SCENARIO = "slip-steps"
 
@@ -37,9 +45,6 @@ def _per_call_us(fn, calls: int, repeats: int) -> dict:
 
 
 def bench_lockstep(cfg, duration_s: float, repeats: int) -> dict:
-    from .run import run_lockstep
-    from .scenario import load_scenario
-
     scenario = dataclasses.replace(load_scenario(LOCKSTEP_SCENARIO), duration_s=duration_s)
     walls = []
     for _ in range(repeats):
@@ -53,14 +58,6 @@ def bench_lockstep(cfg, duration_s: float, repeats: int) -> dict:
 
 
 def bench_components(cfg, calls: int, repeats: int) -> dict:
-    import can
-
-    from plant_sim.actuator import ActuatorStepper
-
-    from .assembly import build_plant_node, build_tcu_node
-    from .codec import Codec
-    from .scenario import load_scenario
-
     scenario = load_scenario(LOCKSTEP_SCENARIO)
     codec = Codec.from_dbc()
     out = {}

@@ -34,23 +34,16 @@ bench; its second half is the validation set (no staircase: one-experiment fit).
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 
 import numpy as np
 
-from .config import load_bench_config
-
-
-class _LazyModule:
-    """``tcu_emulator.identification`` imported on first use: it pulls in scipy, and every ``hil`` process
-    (the real-time TCU node too) builds this subcommand's parser."""
-
-    def __getattr__(self, name):
-        return getattr(importlib.import_module("tcu_emulator.identification"), name)
-
-
-ident = _LazyModule()
+from hil.core.config import load_bench_config
+from hil.core.plant_assembly import scenario_plant_params
+from hil.core.scenario import load_scenario, with_duration
+from hil.engines.lockstep import run_lockstep
+from plant_sim.actuator_check import steady_state_map
+from tcu_emulator import identification as ident
 
 MODEL_FILE = "model.yaml"
 DATA_FILE = "identification_data.csv"
@@ -93,8 +86,6 @@ def staircase_schedule(lo_pct: float, hi_pct: float, step_pct: float, cycle_s: f
 
 def record_over_bus(cfg, schedule: np.ndarray, scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Play ``schedule`` (one duty per 10 ms cycle) in lockstep; return (t_s, duty_pct, pressure_bar)."""
-    from .assembly import with_duration
-    from .run import run_lockstep
 
     scenario = with_duration(scenario, len(schedule) * cfg.tcu.cycle_s)
     result = run_lockstep(cfg, scenario, None, duty_schedule=[float(d) for d in schedule], write_files=False)
@@ -103,11 +94,6 @@ def record_over_bus(cfg, schedule: np.ndarray, scenario) -> tuple[np.ndarray, np
 
 
 def run_identify(args) -> int:
-    from plant_sim.actuator_check import steady_state_map
-
-    from .assembly import scenario_plant_params
-    from .scenario import load_scenario
-
     cfg = load_bench_config(args.config)
     out = args.out
     os.makedirs(out, exist_ok=True)

@@ -18,7 +18,7 @@ import can
 import cantools
 from cantools.autosar.end_to_end import apply_profile2_crc, check_profile2_crc
 
-from tcu_emulator import e2e_supervision as e2e
+from . import e2e
 
 DEFAULT_DBC_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "dbc",
                                 "tcc_hil.dbc")
@@ -31,7 +31,7 @@ REJECT_CRC = "crc"
 REJECT_COUNTER_REPEAT = "counter_repeat"
 REJECT_SEQUENCE = "sequence"
 REJECT_DECODE = "decode"
-# per-frame E2E check status for the supervision state machine (tcu_emulator.e2e_supervision)
+# per-frame E2E check status for the supervision state machine (tcc_can.e2e)
 CHECK_STATUS_BY_REJECT = {REJECT_DLC: e2e.ERROR, REJECT_CRC: e2e.ERROR, REJECT_DECODE: e2e.ERROR,
                           REJECT_COUNTER_REPEAT: e2e.REPEATED, REJECT_SEQUENCE: e2e.WRONGSEQUENCE}
 

@@ -12,6 +12,8 @@ import math
 
 import yaml
 
+from hil.core.config_loader import ConfigError
+from hil.core.tcu_config import TcuSideConfig
 from tcu_emulator.diagnosis import ActuatorMonitor, UncertaintyBound
 from tcu_emulator.disturbance_kalman import DisturbanceKalman, KalmanDesign, design_kalman
 from tcu_emulator.gear_schedule import GearScheduledObserver
@@ -25,12 +27,10 @@ from tcu_emulator.observer_design import (
     design_observer,
 )
 
-from .config import BenchConfig, ConfigError
-
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
 
 
-def design_for_gear(cfg: BenchConfig, model, gear: int) -> ObserverDesign:
+def design_for_gear(cfg: TcuSideConfig, model, gear: int) -> ObserverDesign:
     oc = cfg.observer
     cal = cfg.calibration
     b1, b2, a1, a2, d = model.continuous(oc.model)
@@ -54,11 +54,11 @@ def design_for_gear(cfg: BenchConfig, model, gear: int) -> ObserverDesign:
     return design_observer(ActuatorTF(b1, b2, a1, a2, d), mech, ranges, options)
 
 
-def design_all_gears(cfg: BenchConfig, model) -> dict[int, ObserverDesign]:
+def design_all_gears(cfg: TcuSideConfig, model) -> dict[int, ObserverDesign]:
     return {gear: design_for_gear(cfg, model, gear) for gear in range(1, len(cfg.calibration.vehicle_inertia_by_gear_kgm2) + 1)}
 
 
-def write_designs(path: str, designs: dict[int, ObserverDesign], cfg: BenchConfig | None = None) -> None:
+def write_designs(path: str, designs: dict[int, ObserverDesign], cfg: TcuSideConfig | None = None) -> None:
     """Observer designs per gear (and, given ``cfg``, the Kalman designs) as YAML the TCU reads without scipy."""
     data = {"gears": {g: d.to_dict() for g, d in designs.items()}}
     if cfg is not None:
@@ -88,7 +88,7 @@ def read_design(path: str, gear: int) -> ObserverDesign:
         raise ConfigError(f"{path}: gears.{gear}: no observer design for gear {gear}") from None
 
 
-def observer_designs(cfg: BenchConfig, model, design_file: str | None = None) -> dict[int, ObserverDesign]:
+def observer_designs(cfg: TcuSideConfig, model, design_file: str | None = None) -> dict[int, ObserverDesign]:
     """One observer design per gear: read from ``design_file`` (no scipy) if given, else designed here."""
     gears = range(1, len(cfg.calibration.vehicle_inertia_by_gear_kgm2) + 1)
     if design_file:
@@ -96,7 +96,7 @@ def observer_designs(cfg: BenchConfig, model, design_file: str | None = None) ->
     return {g: design_for_gear(cfg, model, g) for g in gears}
 
 
-def build_observers(cfg: BenchConfig, model, design_file: str | None = None,
+def build_observers(cfg: TcuSideConfig, model, design_file: str | None = None,
                     designs: dict[int, ObserverDesign] | None = None):
     """(robust, Luenberger, Kalman) estimators, each scheduled by the CAN gear over one design per gear;
     the Luenberger observer is the same design with eta = 0. ``designs``: as :func:`observer_designs`
@@ -109,13 +109,13 @@ def build_observers(cfg: BenchConfig, model, design_file: str | None = None,
     return robust, luenberger, kalman
 
 
-def build_monitor(cfg: BenchConfig, designs: dict[int, ObserverDesign]) -> ActuatorMonitor:
+def build_monitor(cfg: TcuSideConfig, designs: dict[int, ObserverDesign]) -> ActuatorMonitor:
     """The actuator monitor: the observer designs' uncertainty bounds per gear (tcu_emulator.diagnosis)."""
     return ActuatorMonitor({g: UncertaintyBound.from_design(d) for g, d in designs.items()}, cfg.tcu.cycle_s,
                            cfg.diagnosis.confirm_s)
 
 
-def kalman_designs(cfg: BenchConfig, observer_designs: dict[int, ObserverDesign]) -> dict[int, KalmanDesign]:
+def kalman_designs(cfg: TcuSideConfig, observer_designs: dict[int, ObserverDesign]) -> dict[int, KalmanDesign]:
     """The disturbance-state Kalman filter on the same model and nominal values, one per gear (scipy)."""
     return {g: design_kalman(d.actuator, d.alpha_per_s, d.beta_radps2_per_bar, cfg.tcu.cycle_s)
             for g, d in observer_designs.items()}

@@ -9,12 +9,13 @@ config, applied in order), ``plant`` overrides and ``tcu`` options. ``--scenario
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import os
 from dataclasses import dataclass, field
 
-from .config import SCENARIO_DIR, ConfigError, build, read_yaml
-from .faults import faults_from_list
-from .scenario_checks import checks_from_list
+from hil.core.checks import checks_from_list
+from hil.core.config_loader import SCENARIO_DIR, ConfigError, build, read_yaml
+from hil.core.faults import faults_from_list
 
 
 class Profile:
@@ -118,3 +119,7 @@ def load_scenario(name_or_path: str) -> Scenario:
             raise ConfigError(f"scenario {name_or_path!r}: no such file or name (known: {', '.join(known)})")
         path = candidate
     return scenario_from_mapping(read_yaml(path), path)
+
+
+def with_duration(scenario: Scenario, duration_s: float | None) -> Scenario:
+    return scenario if duration_s is None else dataclasses.replace(scenario, duration_s=duration_s)

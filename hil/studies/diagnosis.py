@@ -17,8 +17,11 @@ import os
 
 import numpy as np
 
-from . import recorder
-from .config import load_bench_config
+from hil.core import recorder
+from hil.core.config import load_bench_config
+from hil.core.scenario import load_scenario
+from hil.engines.lockstep import run_lockstep
+from hil.studies.paper import COL
 
 HEALTHY_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "passenger-load", "initial-error",
                      "slip-steps")
@@ -28,9 +31,6 @@ FAULT_VARIATIONS = ("actuator_leak", "actuator_leak_severe", "actuator_sticky", 
 
 
 def _run(cfg, scenario, out_dir: str | None) -> dict:
-    from .run import run_lockstep
-    from .study import COL
-
     result = run_lockstep(cfg, scenario, out_dir)
     diag = result.summary["diagnosis"] or {}
     rows = np.asarray(result.tcu.rows, dtype=float)
@@ -42,8 +42,6 @@ def _run(cfg, scenario, out_dir: str | None) -> dict:
 
 
 def run_diagnosis(args) -> int:
-    from .scenario import load_scenario
-
     cfg = load_bench_config(args.config)
     if not cfg.diagnosis.enabled:
         raise ValueError("diagnosis.enabled is false in the config: nothing to study")
@@ -83,14 +81,3 @@ def run_diagnosis(args) -> int:
     print(f"false alarms {false_alarms} of {len(healthy)} healthy runs; detected {detected} of {len(faults)} "
           f"fault runs; written {os.path.join(args.out, 'diagnosis.json')}")
     return 1 if false_alarms else 0
-
-
-def add_parser(sub) -> None:
-    q = sub.add_parser("diagnosis", help="on-board actuator monitor: healthy cars vs actuator faults -> diagnosis.json")
-    q.add_argument("--out", required=True)
-    q.add_argument("--config")
-    q.add_argument("--healthy", nargs="*", default=list(HEALTHY_SCENARIOS), help="healthy scenarios")
-    q.add_argument("--profiles", nargs="*", default=list(FAULT_PROFILES), help="scenarios the faults run on")
-    q.add_argument("--faults", nargs="*", default=list(FAULT_VARIATIONS), help="fault variations (config)")
-    q.add_argument("--keep-runs", action="store_true", help="write each run's directory under DIR/runs")
-    q.set_defaults(func=run_diagnosis)

@@ -18,7 +18,8 @@ from urllib.parse import urlparse
 
 import can
 
-from .config import BusConfig, ConfigError
+from hil.core.config_loader import ConfigError
+from hil.core.tcu_config import BusConfig
 
 DEFAULT_REMOTE_PORT = 54701
 
@@ -139,3 +140,9 @@ class RemoteServer:
         if getattr(self, "_log", None) is not None:
             self._log.close()
             self._log = None
+
+
+def bus_label(cfg: BusConfig) -> str:
+    if cfg.interface == "remote":
+        return f"remote:{cfg.remote_url}"
+    return f"{cfg.interface}:{cfg.channel}"

@@ -2,21 +2,20 @@
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 
 import numpy as np
 
-from .config import load_bench_config
+from hil.core.config import load_bench_config
+from hil.core.observer_setup import design_all_gears, write_designs
+from hil.core.tcu_assembly import load_tcu_actuator_model
 
 DESIGN_FILE = "observer.yaml"
 
 
 def run_design(args) -> int:
-    from .assembly import load_tcu_actuator_model
-    from .observer_setup import design_all_gears, write_designs
-
     cfg = load_bench_config(args.config)
     if args.model:
-        from dataclasses import replace
         cfg = replace(cfg, actuator_model_file=args.model)
     model = load_tcu_actuator_model(cfg)
     designs = design_all_gears(cfg, model)

@@ -23,8 +23,16 @@ import csv
 import dataclasses
 import os
 
-from . import recorder
-from .config import ConfigError, load_bench_config, read_yaml, with_overrides
+from hil.core import recorder
+from hil.core.checks import bench_checks, evaluate
+from hil.core.config import ConfigError, load_bench_config, read_yaml, with_overrides
+from hil.core.faults import fault_injector
+from hil.core.plant_assembly import scenario_plant_params
+from hil.core.scenario import load_scenario
+from hil.engines.lockstep import run_lockstep
+from hil.engines.pool import map_runs
+from hil.studies.paper import estimator_metrics
+from tcc_can.codec import Codec
 
 PLAN_KEYS = ("name", "scenarios", "variations", "configs", "duration_s", "keep_runs")
 CSV_COLUMNS = ("run", "scenario", "variations", "config", "mse_observer", "mse_luenberger", "mse_predictor",
@@ -36,7 +44,6 @@ CSV_COLUMNS = ("run", "scenario", "variations", "config", "mse_observer", "mse_l
 
 def load_plan(path: str) -> dict:
     """Read and check a plan; returns ``{"name", "jobs": [...], "keep_runs"}``; errors name ``PLAN: key``."""
-    from .scenario import load_scenario
 
     data = read_yaml(path)
     unknown = sorted(set(data) - set(PLAN_KEYS))
@@ -74,9 +81,6 @@ def load_plan(path: str) -> dict:
 
 def _prepare(config_path: str | None, plan_path: str, job: dict):
     """The run's config and scenario (raises ConfigError naming the plan's entry)."""
-    from .assembly import fault_injector, scenario_plant_params
-    from .codec import Codec
-    from .scenario import load_scenario
 
     cfg = with_overrides(load_bench_config(config_path), job["overrides"], f"{plan_path}: configs.{job['config']}")
     scenario = load_scenario(job["scenario"])
@@ -89,9 +93,6 @@ def _prepare(config_path: str | None, plan_path: str, job: dict):
 
 def run_job(args: tuple) -> dict:
     """One run of the batch (top level: it runs in a worker process)."""
-    from .run import run_lockstep
-    from .scenario_checks import bench_checks, evaluate
-    from .study import estimator_metrics
 
     config_path, plan_path, job, run_dir = args
     cfg, scenario = _prepare(config_path, plan_path, job)
@@ -127,8 +128,6 @@ def _csv_row(r: dict) -> list:
 
 
 def run_batch_cmd(args) -> int:
-    from .parallel import map_runs
-
     plan = load_plan(args.plan)
     for job in plan["jobs"]:  # the whole plan checks out before the first run
         _prepare(args.config, args.plan, job)

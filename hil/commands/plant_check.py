@@ -9,17 +9,15 @@ from __future__ import annotations
 import json
 import os
 
-from .config import load_bench_config
+from hil.core.config import load_bench_config
+from hil.core.plant_assembly import scenario_plant_params
+from hil.core.scenario import Scenario
+from plant_sim.actuator_check import characterise, plot_characterisation
 
 ACTUATOR_FILE = "actuator.json"
 
 
 def run_plant_check(args) -> int:
-    from plant_sim.actuator_check import characterise, plot_characterisation
-
-    from .assembly import scenario_plant_params
-    from .scenario import Scenario
-
     cfg = load_bench_config(args.config)
     scenario = Scenario(variations=tuple(args.variation or ()), source="--variation")
     params = scenario_plant_params(cfg, scenario).actuator

@@ -15,8 +15,8 @@ import os
 
 import numpy as np
 
-from . import recorder
-from .config import ConfigError
+from hil.core import recorder
+from hil.core.config_loader import ConfigError
 
 REPORT_FILE = "report.md"
 PLOT_FILE = "report.png"

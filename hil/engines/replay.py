@@ -1,4 +1,4 @@
-"""``hil replay LOG --out DIR``: run the TCU's estimators on a recorded CAN log (any python-can format).
+"""Replay: run the TCU's estimators on a recorded CAN log (any python-can format).
 
 The log's TCU frames (``TCU_TccCommand``, ``TCU_Observer``) mark the recorded TCU's cycles; at each one the
 input frames recorded up to that moment are played on a python-can ``virtual`` bus into a fresh TCU node,
@@ -16,11 +16,13 @@ import uuid
 
 import can
 
+from hil.core import recorder
+from hil.core.config_loader import ConfigError
+from hil.core.scenario import Scenario
+from hil.core.summary import run_summary
+from hil.core.tcu_assembly import build_tcu_node
+from tcc_can.codec import Codec
 from tcu_emulator.scheduler import period_statistics_us
-
-from . import recorder
-from .codec import Codec
-from .config import ConfigError, load_bench_config
 
 TCU_SENT = ("TCU_TccCommand", "TCU_Observer")
 VS_LOG = (("pressure_est_bar", "PressureEst"), ("pressure_pred_bar", "PressurePred"),
@@ -78,10 +80,6 @@ def recorded_cycles(frames: list[can.Message], codec: Codec, cycle_s: float) -> 
 
 
 def run_replay(cfg, log_path: str, out_dir: str, channel: str | None = None) -> dict:
-    from .assembly import build_tcu_node
-    from .run import run_summary
-    from .scenario import Scenario
-
     codec = Codec.from_dbc()
     frames = read_log(log_path, channel)
     cycles = recorded_cycles(frames, codec, cfg.tcu.cycle_s)
@@ -139,25 +137,3 @@ def run_replay(cfg, log_path: str, out_dir: str, channel: str | None = None) -> 
     recorder.write_signals_csv(os.path.join(out_dir, "signals.csv"), node.rows)
     recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
     return summary
-
-
-def run_replay_cmd(args) -> int:
-    from .cli import print_summary
-
-    cfg = load_bench_config(args.config)
-    summary = run_replay(cfg, args.log, args.out, args.channel)
-    print_summary(summary, args.out)
-    vs = summary["replay"]["vs_log"]
-    print(f"replayed {summary['cycles']} cycles of {args.log}; against the recorded estimates (max |diff|, bar): "
-          + ", ".join(f"{k.replace('_max_abs_diff_bar', '')} {v:.4f}" for k, v in vs.items()
-                      if k != "cycles_compared" and v is not None))
-    return 0
-
-
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("replay", help="run the TCU's estimators on a recorded CAN log -> run directory")
-    p.add_argument("log", help="CAN log (.blf, .asc, .log, .csv, .trc, .mf4: any python-can reader)")
-    p.add_argument("--out", required=True, help="run directory to write")
-    p.add_argument("--config", help="bench config (e.g. another observer design to try on the recording)")
-    p.add_argument("--channel", help="replay only this channel of a multi-channel log")
-    p.set_defaults(func=run_replay_cmd)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import can
 from cantools.autosar.end_to_end import apply_profile2_crc
 
-from .config import ConfigError
+from hil.core.config_loader import ConfigError
 
 FAULT_KINDS = ("drop", "corrupt_crc", "wrong_dlc", "repeat_frame", "skip_counter")
 TIME_TOLERANCE_S = 1e-6
@@ -138,3 +138,8 @@ class FaultInjector:
                 data = bytearray(apply_profile2_crc(bytes(data), spec.data_ids[counter]))
         return (can.Message(arbitration_id=msg.arbitration_id, data=bytes(data), is_extended_id=msg.is_extended_id,
                             timestamp=msg.timestamp),)
+
+
+def fault_injector(scenario, codec) -> FaultInjector | None:
+    """The scenario's faults (``faults:``) as an injector, or None; each node applies those of what it sends."""
+    return FaultInjector(scenario.faults, codec, scenario.source) if scenario.faults else None

@@ -1,0 +1,109 @@
+"""What the commands share: exit codes, usage errors, bus options, scenario arguments, the summary print."""
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+from dataclasses import replace
+
+import can
+import can.cli
+import can.util
+
+from hil.core.bus import parse_bus_choice
+from hil.core.scenario import load_scenario, with_duration
+
+EXIT_OK, EXIT_CHECKS_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class UsageError(ValueError):
+    """Bad command-line arguments."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors: one line, exit 2
+        self.exit(EXIT_BAD_INPUT, f"error: {message}\n")
+
+
+def default_out_dir() -> str:
+    return os.path.join("runs", datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
+
+
+# -- bus selection ---------------------------------------------------------------------------------
+def add_bus_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--bus", help="vcan0 (or any SocketCAN channel), virtual, or remote "
+                                      "(python-can-remote server on 127.0.0.1)")
+    parser.add_argument("--remote-url", help="python-can-remote URL (default ws://127.0.0.1:54701)")
+    can.cli.add_bus_arguments(parser, group_title="python-can bus (any interface: -i/-c/-b)")
+
+
+def bus_config_from_args(args, base):
+    """BusConfig from ``--bus`` / ``-i -c -b`` / python-can config files and CAN_* variables."""
+    cfg = base
+    if getattr(args, "remote_url", None):
+        cfg = replace(cfg, remote_url=args.remote_url)
+    interface = getattr(args, "interface", None)
+    channel = getattr(args, "channel", None)
+    for flag in ("fd", "data_bitrate", "timing", "bus_kwargs"):
+        if getattr(args, flag, None) is not None:
+            raise UsageError(f"--{flag.replace('_', '-')} is not supported by the bench yet (classic CAN, "
+                             "500 kbit/s); use -i/-c/-b or a python-can config file")
+    if args.bus and interface:
+        raise UsageError("give either --bus or -i/--interface, not both")
+    if args.bus:
+        return parse_bus_choice(args.bus, cfg)
+    if interface:
+        bitrate = getattr(args, "bitrate", None) or cfg.bitrate
+        return replace(cfg, interface=interface, channel=channel or cfg.channel, bitrate=bitrate)
+    if channel:
+        raise UsageError("-c/--channel needs -i/--interface (or use --bus)")
+    try:
+        found = can.util.load_config()  # python-can config files and CAN_INTERFACE / CAN_CHANNEL
+    except (can.CanInterfaceNotImplementedError, ValueError):
+        found = {}
+    if found.get("interface"):
+        return replace(cfg, interface=found["interface"], channel=str(found.get("channel") or cfg.channel),
+                       bitrate=int(found.get("bitrate") or cfg.bitrate))
+    return cfg
+
+
+def bus_args_for_child(args, bus_cfg) -> list[str]:
+    if bus_cfg.interface == "remote":
+        return ["--bus", "remote", "--remote-url", bus_cfg.remote_url]
+    if bus_cfg.interface == "socketcan":
+        return ["--bus", bus_cfg.channel]
+    return ["-i", bus_cfg.interface, "-c", bus_cfg.channel, "-b", str(bus_cfg.bitrate)]
+
+
+def add_common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
+    parser.add_argument("--scenario", default="slip-steps", help="scenario name (configs/scenarios/) or file")
+    parser.add_argument("--duration", type=float, help="seconds to run (default: the scenario's)")
+    parser.add_argument("--out", help="run directory (default runs/<timestamp>/)")
+
+
+def load_run_inputs(args, load_config):
+    """(config, scenario) from ``--config``, ``--scenario``, ``--duration``."""
+    cfg = load_config(args.config)
+    scenario = with_duration(load_scenario(args.scenario), args.duration)
+    if args.duration is not None and args.duration <= 0:
+        raise UsageError(f"--duration must be > 0 s, got {args.duration}")
+    return cfg, scenario
+
+
+def print_summary(summary: dict, out: str) -> None:
+    pe, se, tm, fr = (summary["pressure_error_bar"], summary["slip_error_rpm"], summary["timing"],
+                      summary["frames"])
+
+    def fmt(x, spec=".3f"):
+        return "n/a" if x is None else format(x, spec)
+
+    print(f"scenario {summary['scenario']}  mode {summary['mode']}  bus {summary['bus']}")
+    print(f"cycles {summary['cycles']} in {summary['duration_s']:.1f} s  "
+          f"period p50/p99/max {tm['period_us']['p50']:.0f}/{tm['period_us']['p99']:.0f}/"
+          f"{tm['period_us']['max']:.0f} us  deadline misses {tm['deadline_misses']}")
+    print(f"frames tx {fr['tx']} rx {fr['rx']} rejected {fr['rejected']}  lost {fr.get('lost', 0)}")
+    print(f"slip error rms {fmt(se['rms'], '.1f')} rpm (after {se.get('from_s', 0)} s), steady "
+          f"{fmt(se.get('steady_rms'), '.2f')} rpm ({se.get('steady_after_step_s', 0)} s after a target change)  "
+          f"pressure error rms {fmt(pe['rms'])} bar, max {fmt(pe['max_abs'])} bar")
+    print(f"results in {out}/ (summary.json, signals.csv, can.blf)")

@@ -1,0 +1,23 @@
+"""``hil plant``: the plant node alone in real time (same bus flags), e.g. against a real TCU."""
+from __future__ import annotations
+
+from hil.commands.common import EXIT_OK, add_bus_options, add_common, bus_config_from_args, load_run_inputs
+from hil.core.config import load_bench_config
+from hil.engines.realtime_plant import run_plant_realtime
+
+
+def cmd_plant(args) -> int:
+    cfg, scenario = load_run_inputs(args, load_bench_config)
+    bus_cfg = bus_config_from_args(args, cfg.bus)
+    result = run_plant_realtime(cfg, scenario, bus_cfg, args.duration or 1e9, args.out or "",
+                                wait_for_tcu=not args.no_wait)
+    print(f"plant: {result['ticks']} ticks, {result['tx']} frames sent")
+    return EXIT_OK
+
+
+def add_subparser(sub) -> None:
+    p = sub.add_parser("plant", help="run the plant node alone in real time")
+    add_common(p)
+    add_bus_options(p)
+    p.add_argument("--no-wait", action="store_true", help="start simulating at once, not at the first command")
+    p.set_defaults(func=cmd_plant)

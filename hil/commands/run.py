@@ -1,0 +1,68 @@
+"""``hil run``: plant and TCU, as two processes on a bus in real time, or ``--lockstep`` in one."""
+from __future__ import annotations
+
+import os
+import sys
+
+from hil.commands.common import (
+    EXIT_CHECKS_FAILED,
+    EXIT_OK,
+    UsageError,
+    add_bus_options,
+    add_common,
+    bus_args_for_child,
+    bus_config_from_args,
+    default_out_dir,
+    load_run_inputs,
+    print_summary,
+)
+from hil.core.bus import RemoteServer, bus_label, interface_exists, socketcan_available
+from hil.core.config import load_bench_config
+from hil.engines.lockstep import run_lockstep
+from hil.engines.two_process import run_two_processes
+
+
+def cmd_run(args) -> int:
+    cfg, scenario = load_run_inputs(args, load_bench_config)
+    out = args.out or default_out_dir()
+    if args.lockstep:
+        if args.bus not in (None, "virtual") or getattr(args, "interface", None):
+            raise UsageError("--lockstep runs both nodes on python-can virtual buses; drop --bus/-i")
+        result = run_lockstep(cfg, scenario, out)
+        summary = result.summary
+    else:
+        bus_cfg = bus_config_from_args(args, cfg.bus)
+        if bus_cfg.interface == "virtual":
+            raise UsageError("python-can 'virtual' is in-process only: two processes cannot share it "
+                             "(no bus given: use --lockstep, --bus remote, --bus vcan0 or -i/-c/-b)")
+        if bus_cfg.interface == "socketcan":
+            ok, why = socketcan_available()
+            if not ok:
+                raise UsageError(f"--bus {bus_cfg.channel}: {why}; use --bus remote")
+            if not interface_exists(bus_cfg.channel):
+                raise UsageError(f"--bus {bus_cfg.channel}: no such network interface "
+                                 f"(ip link add dev {bus_cfg.channel} type vcan; ip link set up {bus_cfg.channel})")
+        child_args = bus_args_for_child(args, bus_cfg)
+        if bus_cfg.interface == "remote":
+            os.makedirs(out, exist_ok=True)
+            with RemoteServer(bus_cfg, log_path=os.path.join(out, "remote-server.log")):
+                summary = run_two_processes(cfg, scenario, bus_cfg, child_args, args.config, args.scenario,
+                                            scenario.duration_s, out)
+        else:
+            summary = run_two_processes(cfg, scenario, bus_cfg, child_args, args.config, args.scenario,
+                                        scenario.duration_s, out)
+        summary.setdefault("bus", bus_label(bus_cfg))
+    print_summary(summary, out)
+    if summary.get("incomplete"):
+        print(f"error: the TCU stopped after {summary['cycles']} of {summary['expected_cycles']} cycles "
+              f"(see {out}/tcu.log)", file=sys.stderr)
+        return EXIT_CHECKS_FAILED
+    return EXIT_OK
+
+
+def add_subparser(sub) -> None:
+    p = sub.add_parser("run", help="run plant and TCU (two processes, or --lockstep in one)")
+    p.add_argument("--lockstep", action="store_true", help="one process, simulated clock, virtual buses")
+    add_common(p)
+    add_bus_options(p)
+    p.set_defaults(func=cmd_run)

@@ -1,0 +1,39 @@
+"""``hil study paper | montecarlo | tradeoff | diagnosis``: batch studies in lockstep."""
+from __future__ import annotations
+
+from hil.studies.diagnosis import FAULT_PROFILES, FAULT_VARIATIONS, HEALTHY_SCENARIOS, run_diagnosis
+from hil.studies.paper import PAPER_SCENARIOS, run_montecarlo, run_paper, run_tradeoff
+
+
+def add_subparser(subparsers) -> None:
+    p = subparsers.add_parser("study", help="batch studies: 'paper' (Sec. 5 scenarios), 'montecarlo', 'tradeoff', 'diagnosis'")
+    sub = p.add_subparsers(dest="study", required=True, parser_class=type(p))
+    q = sub.add_parser("paper", help="run the paper's scenarios in lockstep -> study.json")
+    q.add_argument("--out", required=True)
+    q.add_argument("--config")
+    q.add_argument("--scenarios", nargs="*", help=f"subset (default: {' '.join(PAPER_SCENARIOS)})")
+    q.set_defaults(func=run_paper)
+    q = sub.add_parser("montecarlo", help="parameter draws inside the design ranges -> montecarlo.json")
+    q.add_argument("--out", required=True)
+    q.add_argument("--config")
+    q.add_argument("--scenario", default="paper-combined")
+    q.add_argument("--draws", type=int, default=200)
+    q.add_argument("--duration", type=float, default=10.0)
+    q.add_argument("--seed", type=int, default=1)
+    q.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")
+    q.set_defaults(func=run_montecarlo)
+    q = sub.add_parser("tradeoff", help="observer design sweep (p11 scale x eps) -> tradeoff.json")
+    q.add_argument("--out", required=True)
+    q.add_argument("--config")
+    q.add_argument("--scenarios", nargs="+", default=["paper-combined", "initial-error"])
+    q.add_argument("--p11-scales", nargs="+", type=float, default=[1.0, 10.0, 100.0])
+    q.add_argument("--eps", nargs="+", type=float, default=[0.5, 5.0], help="boundary layers (rad/s)")
+    q.set_defaults(func=run_tradeoff)
+    q = sub.add_parser("diagnosis", help="on-board actuator monitor: healthy cars vs actuator faults -> diagnosis.json")
+    q.add_argument("--out", required=True)
+    q.add_argument("--config")
+    q.add_argument("--healthy", nargs="*", default=list(HEALTHY_SCENARIOS), help="healthy scenarios")
+    q.add_argument("--profiles", nargs="*", default=list(FAULT_PROFILES), help="scenarios the faults run on")
+    q.add_argument("--faults", nargs="*", default=list(FAULT_VARIATIONS), help="fault variations (config)")
+    q.add_argument("--keep-runs", action="store_true", help="write each run's directory under DIR/runs")
+    q.set_defaults(func=run_diagnosis)

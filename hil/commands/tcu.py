@@ -1,0 +1,33 @@
+"""``hil tcu``: the TCU node alone in real time, e.g. against a real plant or rig on can0.
+
+This process imports neither ``plant_sim`` nor scipy (a test checks its real import set).
+"""
+from __future__ import annotations
+
+from hil.commands.common import (
+    EXIT_OK,
+    add_bus_options,
+    add_common,
+    bus_config_from_args,
+    default_out_dir,
+    load_run_inputs,
+)
+from hil.core.tcu_config import load_tcu_config
+from hil.engines.realtime_tcu import run_tcu_realtime
+
+
+def cmd_tcu(args) -> int:
+    cfg, scenario = load_run_inputs(args, load_tcu_config)
+    bus_cfg = bus_config_from_args(args, cfg.bus)
+    out = args.out or default_out_dir()
+    result = run_tcu_realtime(cfg, scenario, bus_cfg, scenario.duration_s, out, args.observer_design)
+    print(f"tcu: {result['cycles']} cycles, {result['tx']} frames sent, results in {out}/")
+    return EXIT_OK
+
+
+def add_subparser(sub) -> None:
+    p = sub.add_parser("tcu", help="run the TCU emulator node alone in real time")
+    add_common(p)
+    p.add_argument("--observer-design", help="observer design file (hil design-observer); default: design at start")
+    add_bus_options(p)
+    p.set_defaults(func=cmd_tcu)

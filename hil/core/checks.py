@@ -1,0 +1,105 @@
+"""Pass/fail checks on a run's ``summary.json`` (a scenario's ``checks:`` and the bench's own).
+
+A scenario may list ``checks:``, each ``{metric: DOTTED.PATH, max: X}`` (or ``min:``, or ``equals:``; ``max``
+and ``min`` together give a band), where the path names a number in ``summary.json`` (e.g.
+``slip_error_rpm.steady_rms``, ``frames.rejected``, ``e2e.failsafe_entries``,
+``e2e.messages.PT_Speeds.cycles_by_state.INVALID``). Every scenario also gets the bench's own checks: the
+run completed, its estimates stayed finite, and no frame was rejected unless the scenario injects faults.
+
+``hil test-scenarios`` (hil.studies.scenario_tests) runs scenarios and evaluates these.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from hil.core.config_loader import ConfigError
+
+BOUND_KEYS = ("max", "min", "equals")
+
+
+@dataclass(frozen=True)
+class Check:
+    """``metric`` (dotted path into summary.json) must satisfy ``min <= value <= max`` or ``value == equals``."""
+
+    metric: str
+    max: float | None = None
+    min: float | None = None
+    equals: float | None = None
+
+    def describe(self) -> str:
+        if self.equals is not None:
+            return f"{self.metric} == {self.equals:g}"
+        parts = ([f"{self.min:g} <="] if self.min is not None else []) + [self.metric] + (
+            [f"<= {self.max:g}"] if self.max is not None else [])
+        return " ".join(parts)
+
+
+def checks_from_list(data, source: str) -> tuple[Check, ...]:
+    """Parse a scenario's ``checks:``; a bad entry is a ``ConfigError`` naming ``checks[i].key``."""
+    if data is None:
+        return ()
+    if not isinstance(data, (list, tuple)):
+        raise ConfigError(f"{source}: checks: expected a list of mappings ({{metric: PATH, max: X}})")
+    out = []
+    for i, item in enumerate(data):
+        where = f"{source}: checks[{i}]"
+        if not isinstance(item, dict):
+            raise ConfigError(f"{where}: expected a mapping with metric and max, min or equals")
+        unknown = sorted(set(item) - {"metric", *BOUND_KEYS})
+        if unknown:
+            raise ConfigError(f"{where}.{unknown[0]}: unknown key (known: metric, {', '.join(BOUND_KEYS)})")
+        metric = item.get("metric")
+        if not isinstance(metric, str) or not metric:
+            raise ConfigError(f"{where}.metric: expected a dotted path into summary.json, got {metric!r}")
+        bounds = {}
+        for key in BOUND_KEYS:
+            if key in item:
+                value = item[key]
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                    raise ConfigError(f"{where}.{key}: expected a number, got {value!r}")
+                bounds[key] = float(value)
+        if not bounds:
+            raise ConfigError(f"{where}: needs max, min or equals")
+        if "equals" in bounds and len(bounds) > 1:
+            raise ConfigError(f"{where}.equals: cannot be combined with max or min")
+        if "max" in bounds and "min" in bounds and bounds["min"] > bounds["max"]:
+            raise ConfigError(f"{where}.min: {bounds['min']:g} is above max {bounds['max']:g}")
+        out.append(Check(metric, **bounds))
+    return tuple(out)
+
+
+def metric_value(summary: dict, path: str):
+    """The number at ``path`` in ``summary`` (``None`` if absent or not a number)."""
+    node = summary
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    if isinstance(node, bool) or not isinstance(node, (int, float)):
+        return None
+    return float(node)
+
+
+def evaluate(check: Check, summary: dict) -> str | None:
+    """``None`` if the check passes, else the failure message (measured against the bound)."""
+    value = metric_value(summary, check.metric)
+    if value is None:
+        return f"{check.metric}: not a number in summary.json"
+    ok = (value == check.equals) if check.equals is not None else (
+        (check.min is None or value >= check.min) and (check.max is None or value <= check.max))
+    return None if ok else f"{check.describe()} failed: measured {value:g}"
+
+
+def bench_checks(summary: dict, scenario) -> list[tuple[str, str | None]]:
+    """The bench's own checks, for every scenario: ``[(name, failure message or None)]``."""
+    out: list[tuple[str, str | None]] = [
+        ("run completed", "run was interrupted" if summary.get("interrupted") else None)]
+    pe = summary.get("pressure_error_bar", {})
+    finite = all(x is None or math.isfinite(x) for x in (pe.get("rms"), pe.get("predictor", {}).get("rms")))
+    out.append(("estimates finite", None if finite else "pressure estimate not finite"))
+    if not scenario.faults:
+        rejected = summary["frames"]["rejected"]
+        out.append(("no frame rejected", None if not rejected else
+                    f"{rejected} frames rejected without injected faults ({summary['frames']['rejected_by_reason']})"))
+    return out

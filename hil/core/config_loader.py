@@ -1,0 +1,124 @@
+"""Configuration files: YAML -> frozen dataclasses, checked key by key.
+
+Every parameter dataclass of the bench (plant, TCU, scenario, run) is filled here by ``build``: an unknown
+key, a wrong type or a value outside the field's ``metadata`` range raises ``ConfigError`` whose message
+names the file and the dotted key. Precedence: dataclass defaults < YAML < CLI flags (applied by the CLI).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import typing
+
+import yaml
+
+PROJECT_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+CONFIG_DIR = os.path.join(PROJECT_DIR, "configs")
+SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
+DEFAULT_CONFIG_PATH = os.path.join(CONFIG_DIR, "default.yaml")
+
+
+class ConfigError(ValueError):
+    """A bad configuration value; the message is one line naming file and key."""
+
+
+def _type_name(tp) -> str:
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value, tp, where: str, source: str):
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{source}: {where}: expected a mapping, got {type(value).__name__}")
+        return build(tp, value, source, where)
+    if origin is typing.Union or origin is getattr(__import__("types"), "UnionType", None):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _convert(value, args[0], where, source)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{source}: {where}: expected a list, got {type(value).__name__}")
+        item_type = typing.get_args(tp)[0] if typing.get_args(tp) else float
+        if dataclasses.is_dataclass(item_type) or typing.get_origin(item_type) is tuple:
+            return tuple(_convert(v, item_type, f"{where}[{i}]", source) for i, v in enumerate(value))
+        return tuple(_convert(v, item_type, f"{where}[{i}]", source) for i, v in enumerate(value))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{source}: {where}: expected true/false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{source}: {where}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{source}: {where}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{source}: {where}: must be finite, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{source}: {where}: expected a string, got {value!r}")
+        return value
+    if tp is typing.Any:
+        return value
+    raise ConfigError(f"{source}: {where}: unsupported type {_type_name(tp)}")
+
+
+def build(cls, mapping: dict | None, source: str, prefix: str = "", base=None):
+    """Instantiate dataclass ``cls`` from ``mapping`` (over ``base`` or the defaults), checking every key."""
+    mapping = mapping or {}
+    if not isinstance(mapping, dict):
+        raise ConfigError(f"{source}: {prefix or 'top level'}: expected a mapping")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    start = base if base is not None else cls()
+    values = {}
+    for key, value in mapping.items():
+        where = f"{prefix}.{key}" if prefix else str(key)
+        if key not in fields:
+            known = ", ".join(sorted(fields))
+            raise ConfigError(f"{source}: {where}: unknown key (known: {known})")
+        tp = hints[key]
+        if dataclasses.is_dataclass(tp) and isinstance(value, dict):
+            converted = build(tp, value, source, where, getattr(start, key))
+        else:
+            converted = _convert(value, tp, where, source)
+        meta = fields[key].metadata
+        if isinstance(converted, (int, float)) and not isinstance(converted, bool):
+            lo, hi = meta.get("min"), meta.get("max")
+            if (lo is not None and converted < lo) or (hi is not None and converted > hi):
+                raise ConfigError(f"{source}: {where}: {converted!r} outside [{lo}, {hi}]")
+        values[key] = converted
+    try:
+        return dataclasses.replace(start, **values)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{source}: {prefix or 'top level'}: {exc}") from None
+
+
+def read_yaml(path: str) -> dict:
+    """Read a YAML mapping; one-line ``ConfigError`` on a missing file or bad syntax."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f" line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}:{line} invalid YAML: {getattr(exc, 'problem', exc)}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: top level must be a mapping")
+    return data
+
+
+def resolve_path(path: str, relative_to: str) -> str:
+    if not path or os.path.isabs(path):
+        return path
+    candidate = os.path.join(relative_to, path)
+    return candidate if os.path.exists(candidate) else os.path.join(PROJECT_DIR, path)

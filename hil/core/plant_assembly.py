@@ -1,0 +1,36 @@
+"""Wiring the plant node from the bench config and a scenario: it gets its bus, codec and parts."""
+from __future__ import annotations
+
+from hil.core.config import BenchConfig, ConfigError, apply_variation, build
+from hil.core.faults import fault_injector
+from hil.core.scenario import Scenario
+from plant_sim.model import Plant, PlantInputs, PlantParams
+from plant_sim.node import PlantNode
+
+
+def scenario_plant_params(cfg: BenchConfig, scenario: Scenario) -> PlantParams:
+    """Plant parameters: config, then the scenario's named variations in order, then its overrides."""
+    params = cfg.plant
+    for name in scenario.variations:
+        if name not in cfg.variations:
+            known = ", ".join(sorted(cfg.variations)) or "none"
+            raise ConfigError(f"{scenario.source}: variations: unknown variation {name!r} (known: {known})")
+        params = apply_variation(params, cfg.variations[name], f"variation {name}")
+    if scenario.plant:
+        params = build(PlantParams, scenario.plant, scenario.source, "plant", params)
+    return params
+
+
+def build_plant_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=None) -> PlantNode:
+    params = scenario_plant_params(cfg, scenario)
+    throttle, grade = scenario.throttle(), scenario.grade()
+    gear = scenario.gear
+    inputs = PlantInputs(throttle_pct=throttle(0.0), duty_pct=0.0, grade_pct=grade(0.0), gear=gear)
+    plant = Plant(params, inputs, scenario.initial_speed_kph / 3.6, scenario.initial_slip_rpm)
+
+    def environment(t_s: float):
+        return throttle(t_s), grade(t_s), gear
+
+    node = PlantNode(bus, codec, plant, environment, cfg.plant_node, frame_log=frame_log)
+    node.fault_injector = fault_injector(scenario, codec)
+    return node

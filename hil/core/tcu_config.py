@@ -1,0 +1,110 @@
+"""The TCU side of the bench configuration: bus, TCU, controller, calibration, observer, diagnosis.
+
+The TCU process (``hil tcu``) loads only this part (``load_tcu_config``): it never imports the plant. The
+same files hold the plant's sections (``plant``, ``plant_node``, ``variations``), which the bench's
+``hil.core.config.load_bench_config`` checks.
+"""
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass, field
+
+from hil.core.config_loader import DEFAULT_CONFIG_PATH, PROJECT_DIR, ConfigError, build, read_yaml, resolve_path
+from tcu_emulator.controller import SlipControllerParams
+from tcu_emulator.drivetrain_model import DrivetrainCalibration
+from tcu_emulator.node import TcuParams
+
+PLANT_SECTIONS = ("plant", "plant_node", "variations")  # what the TCU side leaves to the bench
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    """Which transport: ``virtual``, ``remote``, ``socketcan`` (channel vcan0...) or any python-can interface."""
+
+    interface: str = "virtual"
+    channel: str = "tcc-hil"
+    bitrate: int = field(default=500_000, metadata={"min": 10_000, "max": 1_000_000})
+    remote_url: str = "ws://127.0.0.1:54701"
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    """Robust observer design choices and the uncertainty ranges it must withstand (DESIGN.md §4).
+
+    Ranges are what the TCU designer assumes of the car (paper Sec. 2), not the plant's truth.
+    """
+
+    model: str = "hammerstein"  # which identified actuator model the observer uses: hammerstein | reduced
+    design_file: str = ""  # empty: designed at start-up from the model file and these ranges
+    damping_range_nms_per_rad: tuple[float, float] = (0.5, 2.0)
+    friction_coefficient_nominal: float = field(default=0.12, metadata={"min": 0.01, "max": 1.0})
+    friction_coefficient_range: tuple[float, float] = (0.10, 0.15)
+    passenger_mass_range_kg: tuple[float, float] = (0.0, 400.0)
+    vehicle_mass_nominal_kg: float = field(default=1400.0, metadata={"min": 300.0, "max": 5000.0})
+    torque_error_max_nm: float = field(default=10.0, metadata={"min": 0.0, "max": 200.0})
+    slip_max_rpm: float = field(default=300.0, metadata={"min": 1.0, "max": 5000.0})
+    pressure_max_bar: float = field(default=4.5, metadata={"min": 0.1, "max": 20.0})
+    vehicle_torque_max_nm: float = field(default=120.0, metadata={"min": 0.0, "max": 2000.0})
+    l1_per_s: float = field(default=20.0, metadata={"min": -1.0, "max": 1.0e4})
+    # p11 scales the pressure-state gains [l2, l3] = p11 P22^-1 [-beta, 0]; as a multiple of 10/beta^2
+    p11_scale: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e4})
+    eps_radps: float = field(default=0.5, metadata={"min": 1e-4, "max": 100.0})
+    eta_margin: float = field(default=1.2, metadata={"min": 1.0, "max": 100.0})
+
+
+@dataclass(frozen=True)
+class DiagnosisConfig:
+    """On-board diagnosis of the actuator (tcu_emulator.diagnosis): debounce of the monitor."""
+
+    enabled: bool = True
+    confirm_s: float = field(default=0.5, metadata={"min": 0.01, "max": 60.0})
+
+
+@dataclass(frozen=True)
+class TcuSideConfig:
+    """What the TCU process needs of the bench configuration."""
+
+    bus: BusConfig = BusConfig()
+    tcu: TcuParams = TcuParams()
+    controller: SlipControllerParams = SlipControllerParams()
+    calibration: DrivetrainCalibration = DrivetrainCalibration()
+    actuator_model_file: str = "configs/actuator_model.yaml"
+    observer: ObserverConfig = ObserverConfig()
+    diagnosis: DiagnosisConfig = DiagnosisConfig()
+
+
+def load_tcu_config(path: str | None = None) -> TcuSideConfig:
+    """The TCU side of the configuration: defaults < ``configs/default.yaml`` < ``path``; plant sections skipped."""
+    cfg = TcuSideConfig()
+    for source in [DEFAULT_CONFIG_PATH] + ([path] if path and os.path.abspath(path) != os.path.abspath(
+            DEFAULT_CONFIG_PATH) else []):
+        data = {k: v for k, v in read_yaml(source).items() if k not in PLANT_SECTIONS}
+        cfg = build(TcuSideConfig, data, source, base=cfg)
+    check_tcu_consistency(cfg, path or DEFAULT_CONFIG_PATH)
+    return dataclasses.replace(cfg, actuator_model_file=resolve_path(cfg.actuator_model_file, PROJECT_DIR))
+
+
+def check_tcu_consistency(cfg: TcuSideConfig, source: str, n_gears: int | None = None) -> None:
+    """Cross-field checks of the TCU side that a single key's range cannot express; ``n_gears`` is the
+    plant's gear count where the bench knows it (else the calibration's tables must agree in length)."""
+    if cfg.tcu.duty_min_pct >= cfg.tcu.duty_max_pct:
+        raise ConfigError(f"{source}: tcu.duty_min_pct must be below tcu.duty_max_pct")
+    e2e_problems = cfg.tcu.e2e.problems()
+    if e2e_problems:
+        raise ConfigError(f"{source}: tcu.e2e: {e2e_problems[0]}")
+    cal = cfg.calibration
+    n_gears = len(cal.vehicle_inertia_by_gear_kgm2) if n_gears is None else n_gears
+    for key in ("vehicle_inertia_by_gear_kgm2", "overall_ratio_by_gear"):
+        if len(getattr(cal, key)) != n_gears:
+            raise ConfigError(f"{source}: calibration.{key}: needs {n_gears} entries (one per gear)")
+    lengths = {len(cal.converter_speed_ratio), len(cal.converter_k_rpm_per_sqrt_nm), len(cal.converter_torque_ratio)}
+    if len(lengths) != 1 or 0 in lengths:
+        raise ConfigError(f"{source}: calibration.converter_*: the three converter tables need equal, non-zero lengths")
+    oc = cfg.observer
+    for key in ("damping_range_nms_per_rad", "friction_coefficient_range", "passenger_mass_range_kg"):
+        lo, hi = getattr(oc, key)
+        if not 0 <= lo <= hi:
+            raise ConfigError(f"{source}: observer.{key}: needs 0 <= low <= high, got [{lo}, {hi}]")
+    if oc.model not in ("hammerstein", "reduced"):
+        raise ConfigError(f"{source}: observer.model: {oc.model!r} is not hammerstein or reduced")

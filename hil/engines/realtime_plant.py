@@ -1,0 +1,80 @@
+"""``hil plant``: the plant node in real time on any bus."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import can
+
+from hil.core import recorder
+from hil.core.bus import open_bus
+from hil.core.config import BenchConfig, BusConfig
+from hil.core.plant_assembly import build_plant_node
+from hil.core.summary import injected_faults
+from hil.engines.stop import StopRequest
+from tcc_can.codec import Codec
+from tcu_emulator.scheduler import PeriodicScheduler, RealClock, period_statistics_us
+
+PLANT_RESULT_FILE = "plant.json"
+PLANT_READY_FILE = "plant.ready"
+
+
+def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
+                       wait_for_tcu: bool = True) -> dict:
+    """``hil plant``: publish every 10 ms in real time until ``duration_s`` or SIGTERM/SIGINT.
+
+    With ``wait_for_tcu`` the simulation holds its initial state (still publishing) until the first TCC
+    command arrives, so a TCU started a moment later meets the scenario's initial condition.
+    """
+    codec = Codec.from_dbc()
+    bus = open_bus(bus_cfg)
+    node = build_plant_node(cfg, scenario, bus, codec)
+    if out_dir:
+        os.makedirs(out_dir, exist_ok=True)
+        open(os.path.join(out_dir, PLANT_READY_FILE), "w").close()  # tells 'hil run' the plant is on the bus
+    clock = RealClock()
+    period = cfg.plant_node.period_s
+    scheduler = PeriodicScheduler(period, clock)
+    t0 = clock.now()
+    started = not wait_for_tcu
+    sim_t = 0.0
+    ticks = 0
+    failure = None
+    stop = StopRequest()
+    try:
+        while clock.now() - t0 < duration_s and not stop.requested:
+            timing = scheduler.wait_next()
+            node.stamp_offset_s = time.time() - sim_t  # frames carry the wall-clock time they are sent at
+            if not started:
+                node.receive_commands(sim_t)
+                started = node.last_command_s > -1.0
+                node.publish(sim_t)
+                if started:
+                    node.last_command_s = sim_t
+                continue
+            for k in range(timing.missed_before + 1):  # stay with real time after a stall, publish once
+                node.tick(sim_t, publish=k == timing.missed_before)
+                sim_t += period
+                ticks += 1
+    except (can.CanError, OSError) as exc:  # the bus went away: report it after writing the results
+        failure = f"bus failed after {ticks} ticks: {exc}"
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            bus.shutdown()
+        except (can.CanError, OSError):
+            pass
+    result = {"ticks": ticks, "sim_time_s": sim_t, "tx": node.tx_frames, "failure": failure,
+              "saturated": node.saturated_signals, "faults_injected": injected_faults(node),
+              "receive": {"accepted": node.receiver.stats.accepted, "lost": node.receiver.stats.lost,
+                          "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason)},
+              "timing": {"period_us": period_statistics_us(scheduler.periods_us),
+                         "deadline_misses": scheduler.deadline_misses}}
+    if out_dir:
+        os.makedirs(out_dir, exist_ok=True)
+        recorder.write_json(os.path.join(out_dir, PLANT_RESULT_FILE), result)
+    if failure:
+        raise RuntimeError(failure)
+    return result

@@ -1,0 +1,75 @@
+"""``hil tcu``: the TCU node's 100 Hz task in real time on any bus."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import can
+
+from hil.core import recorder
+from hil.core.bus import open_bus
+from hil.core.summary import injected_faults
+from hil.core.tcu_assembly import build_tcu_node
+from hil.core.tcu_config import BusConfig, TcuSideConfig
+from hil.engines.stop import StopRequest
+from tcc_can.codec import Codec
+from tcu_emulator.scheduler import PeriodicScheduler, RealClock, period_statistics_us
+
+TCU_RESULT_FILE = "tcu.json"
+
+
+def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
+                     observer_design_file: str | None = None) -> dict:
+    """``hil tcu``: the 100 Hz task in real time for ``duration_s``; writes signals.csv, can.blf, tcu.json."""
+    codec = Codec.from_dbc()
+    os.makedirs(out_dir, exist_ok=True)
+    bus = open_bus(bus_cfg)
+    try:
+        node = build_tcu_node(cfg, scenario, bus, codec, observer_design_file=observer_design_file)
+    except BaseException:
+        bus.shutdown()
+        raise
+    writer = node.frame_log = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
+    signals = recorder.SignalLog(os.path.join(out_dir, "signals.csv"))
+    flush_every = max(1, int(round(1.0 / cfg.tcu.cycle_s)))  # once a second, outside the cycle's own work
+    clock = RealClock()
+    period = cfg.tcu.cycle_s
+    scheduler = PeriodicScheduler(period, clock)
+    n_cycles = int(round(duration_s / period))
+    t0 = None
+    failure = None
+    stop = StopRequest()
+    try:
+        while scheduler.index < n_cycles and not stop.requested:
+            timing = scheduler.wait_next()
+            t0 = timing.due_s if t0 is None else t0
+            t_s = timing.due_s - t0
+            node.stamp_offset_s = time.time() - t_s  # frames carry the wall-clock time they are sent at
+            node.cycle(t_s, late=timing.missed_before > 0)
+            if node.k % flush_every == 0:
+                signals.flush(node.rows)
+    except (can.CanError, OSError) as exc:  # the bus went away: keep what was recorded, then report
+        failure = f"bus failed after {len(node.rows)} cycles: {exc}"
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second signal must not cut the files short
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signals.close(node.rows)
+        writer.stop()
+        try:
+            bus.shutdown()
+        except (can.CanError, OSError):
+            pass
+    stats = node.receiver.stats
+    result = {"cycles": len(node.rows), "tx": node.tx_frames, "saturated": node.saturated_signals,
+              "e2e": node.e2e_summary(), "faults_injected": injected_faults(node),
+              "diagnosis": node.monitor.summary() if node.monitor is not None else None,
+              "receive": {"accepted": stats.accepted, "lost": stats.lost,
+                          "rejected_by_reason": dict(stats.rejected_by_reason)},
+              "timing": {"period_us": period_statistics_us(scheduler.periods_us),
+                         "deadline_misses": scheduler.deadline_misses, "clock": "monotonic"},
+              "errors": recorder.error_statistics(node.rows), "failure": failure}
+    recorder.write_json(os.path.join(out_dir, TCU_RESULT_FILE), result)
+    if failure:
+        raise RuntimeError(f"{failure} (signals.csv and can.blf in {out_dir} hold what was recorded)")
+    return result

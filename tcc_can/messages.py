@@ -1,0 +1,16 @@
+"""Message names of the CAN matrix (``dbc/tcc_hil.dbc``), defined once for both nodes and the bench.
+
+The DBC is the truth for IDs, layout and scaling; these names are how code refers to its messages.
+A test checks that every name here is a message of the DBC and every DBC message has a name here.
+"""
+from __future__ import annotations
+
+SPEEDS = "PT_Speeds"  # plant -> TCU: slip, engine and turbine speed
+ENGINE_TORQUE = "PT_EngineTorque"  # plant -> TCU: the engine ECU's torque estimate, throttle, gear, speed
+TCC_COMMAND = "TCU_TccCommand"  # TCU -> plant: duty, mode, target slip
+OBSERVER = "TCU_Observer"  # TCU -> bench: the estimates
+PRESSURE_TRUE = "BENCH_PressureTrue"  # plant -> bench: the true pressure (a rig's sensor; never for control)
+
+ALL = (SPEEDS, ENGINE_TORQUE, TCC_COMMAND, OBSERVER, PRESSURE_TRUE)
+PLANT_SENDS = (SPEEDS, ENGINE_TORQUE, PRESSURE_TRUE)
+TCU_SENDS = (TCC_COMMAND, OBSERVER)
