@@ -48,11 +48,14 @@ def test_lockstep_run_directory_and_can_log(tmp_path):
 def test_slip_tracks_each_target_step():
     scenario = load_scenario("slip-steps")
     rows = run_lockstep(CFG, scenario, None).tcu.rows
-    # last 3 s of each plateau of the default scenario: 80, 40, 120, 60 rpm
-    for t_from, t_to in ((5, 8), (13, 16), (20, 23), (27, 30)):
+    # last 3 s of each plateau of the default scenario: 80, 40, 120, 60 rpm; RMS and max |error| as the
+    # README's closed-loop table prints them (lockstep is deterministic: the tolerance is the printed
+    # rounding, half a unit of the last digit; the CAN resolution of SlipSpeed is 0.1 rpm)
+    readme = {(5, 8): (0.01, 0.10), (13, 16): (0.11, 0.30), (20, 23): (0.17, 0.60), (27, 30): (0.15, 0.50)}
+    for (t_from, t_to), (rms_rpm, max_rpm) in readme.items():
         err = _steady_slip_error(rows, t_from, t_to)
-        assert np.sqrt(np.mean(err**2)) < 5.0, (t_from, t_to)
-        assert abs(np.mean(err)) < 2.0
+        assert np.sqrt(np.mean(err**2)) == pytest.approx(rms_rpm, abs=0.005), (t_from, t_to)
+        assert np.max(np.abs(err)) == pytest.approx(max_rpm, abs=0.005), (t_from, t_to)
 
 
 def test_lockstep_is_deterministic():

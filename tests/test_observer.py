@@ -14,7 +14,6 @@ import math
 import os
 import subprocess
 import sys
-import time
 import tracemalloc
 from dataclasses import replace
 from pathlib import Path
@@ -509,7 +508,7 @@ def test_bad_runtime_arguments(design):
         RobustObserver(design, dt_s=0.0)
 
 
-def test_step_does_not_allocate_and_time_it(design):
+def test_step_does_not_allocate(design):
     obs = RobustObserver(design)
     obs.reset(10.0, 2.0)
     ys = [10.0 + 0.3 * math.sin(0.1 * i) for i in range(2000)]
@@ -523,17 +522,6 @@ def test_step_does_not_allocate_and_time_it(design):
     after, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert after - before <= 256 and peak - before <= 1024
-    luen = RobustObserver(design, eta_override=0.0)
-    luen.reset(10.0, 2.0)
-    timings = {}
-    for name, o in (("robust", obs), ("luenberger", luen)):
-        t0 = time.perf_counter()
-        for _ in range(10):
-            for y in ys:
-                o.step(y, 20.0, 300.0)
-        timings[name] = (time.perf_counter() - t0) / (10 * len(ys)) * 1e6
-    print(f"\nstep: robust {timings['robust']:.2f} us ({obs.substeps} substeps)")
-    print(f"step: Luenberger {timings['luenberger']:.2f} us")
 
 
 def test_runtime_imports_no_scipy_and_no_plant_sim(design, tmp_path):
