@@ -1,0 +1,67 @@
+"""The CAN matrix's names in code match the DBC: message names (tcc_can.messages) and value tables (tcc_can.enums)."""
+import pickle
+import re
+
+import pytest
+
+from tcc_can import messages
+from tcc_can.codec import DEFAULT_DBC_PATH, Codec, load_database
+from tcc_can.enums import ObserverStatus, TccMode, member_name
+
+DB = load_database()
+
+
+def _val_tables_in_dbc_text() -> dict[str, dict[int, str]]:
+    """``VAL_`` lines read from the DBC text with a regex (not through cantools): signal -> {value: name}."""
+    with open(DEFAULT_DBC_PATH, encoding="utf-8") as fh:
+        text = fh.read()
+    tables = {}
+    for signal, body in re.findall(r"^VAL_ \d+ (\w+) (.*?);", text, flags=re.MULTILINE):
+        tables[signal] = {int(v): name for v, name in re.findall(r'(\d+) "([^"]*)"', body)}
+    return tables
+
+
+def test_every_message_name_is_a_dbc_message_and_every_dbc_message_has_a_name():
+    assert sorted(messages.ALL) == sorted(m.name for m in DB.messages)
+    assert len(set(messages.ALL)) == len(messages.ALL) == 5
+    assert sorted(messages.PLANT_SENDS + messages.TCU_SENDS) == sorted(messages.ALL)
+    for name in messages.PLANT_SENDS:
+        assert DB.get_message_by_name(name).senders == ["PLANT"]
+    for name in messages.TCU_SENDS:
+        assert DB.get_message_by_name(name).senders == ["TCU"]
+
+
+@pytest.mark.parametrize("enum_class", [TccMode, ObserverStatus])
+def test_enums_equal_the_dbc_value_tables(enum_class):
+    table = _val_tables_in_dbc_text()[enum_class.__name__]
+    assert {m.value: m.name for m in enum_class} == {v: member_name(n) for v, n in table.items()}
+
+
+def test_enum_members_are_the_ones_the_nodes_use():
+    assert [(m.name, int(m)) for m in TccMode] == [("OPEN", 0), ("SLIP_CONTROL", 1), ("LOCK", 2),
+                                                   ("IDENTIFICATION", 3), ("FIXED_DUTY", 4)]
+    assert [(m.name, int(m)) for m in ObserverStatus] == [("INIT", 0), ("CONVERGING", 1), ("VALID", 2),
+                                                          ("INPUT_INVALID", 3)]
+    assert pickle.loads(pickle.dumps(TccMode.LOCK)) is TccMode.LOCK  # rows cross process boundaries
+
+
+@pytest.mark.parametrize("dbc_name, expected", [("SlipControl", "SLIP_CONTROL"), ("Open", "OPEN"),
+                                                ("InputInvalid", "INPUT_INVALID"), ("Mode2Lock", "MODE2_LOCK")])
+def test_member_name(dbc_name, expected):
+    assert member_name(dbc_name) == expected
+
+
+def test_frame_encoded_with_an_enum_decodes_to_the_plain_number():
+    codec = Codec(DB)
+    frame = codec.sender(messages.TCC_COMMAND).build({"TccMode": TccMode.SLIP_CONTROL, "TccDuty": 42.0,
+                                                      "TargetSlip": 50.0})
+    plain = codec.sender(messages.TCC_COMMAND).build({"TccMode": 1, "TccDuty": 42.0, "TargetSlip": 50.0})
+    assert bytes(frame.data) == bytes(plain.data)
+    assert frame.data[1] >> 4 == 1  # TccMode: bits 12..15
+    name, values = codec.receiver([messages.TCC_COMMAND]).decode(frame)
+    assert name == messages.TCC_COMMAND
+    assert values["TccMode"] == 1 and type(values["TccMode"]) is int  # a number, not a NamedSignalValue
+    assert values["TccMode"] == TccMode.SLIP_CONTROL
+    status_frame = codec.sender(messages.OBSERVER).build({"ObserverStatus": ObserverStatus.INPUT_INVALID})
+    _, status_values = codec.receiver([messages.OBSERVER]).decode(status_frame)
+    assert status_values["ObserverStatus"] == 3 and type(status_values["ObserverStatus"]) is int
