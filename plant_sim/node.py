@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import can
 
 from tcc_can import messages
+from tcc_can.enums import TccMode
 
 from .actuator import solenoid_pressure_bar
 from .torque_converter import RADPS_TO_RPM
@@ -20,7 +21,6 @@ MSG_SPEEDS = messages.SPEEDS
 MSG_ENGINE_TORQUE = messages.ENGINE_TORQUE
 MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
 MSG_TCC_COMMAND = messages.TCC_COMMAND
-MODE_OPEN = 0
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ class PlantNode:
                 continue
             _, values = decoded
             mode = int(values["TccMode"])
-            self.plant.inputs.duty_pct = 0.0 if mode == MODE_OPEN else float(values["TccDuty"])
+            self.plant.inputs.duty_pct = 0.0 if mode == TccMode.OPEN else float(values["TccDuty"])
             self.last_command_s = t_s
 
     def _send(self, sender, values: dict, t_s: float) -> None:

@@ -13,6 +13,7 @@ import can
 
 from tcc_can import messages
 from tcc_can.e2e import STATES, VALID, E2EStateMachine, E2ESupervisionParams
+from tcc_can.enums import ObserverStatus, TccMode
 from tcu_emulator.diagnosis import STATE_CODES as DIAG_STATE_CODES
 
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
@@ -23,9 +24,6 @@ MSG_ENGINE_TORQUE = messages.ENGINE_TORQUE
 MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
 MSG_TCC_COMMAND = messages.TCC_COMMAND
 MSG_OBSERVER = messages.OBSERVER
-
-MODE_OPEN, MODE_SLIP_CONTROL, MODE_LOCK, MODE_IDENTIFICATION, MODE_FIXED_DUTY = 0, 1, 2, 3, 4
-STATUS_INIT, STATUS_CONVERGING, STATUS_VALID, STATUS_INPUT_INVALID = 0, 1, 2, 3
 
 SIGNAL_COLUMNS = ("t_s", "slip_rpm", "target_slip_rpm", "duty_pct", "pressure_true_bar", "pressure_est_bar",
                   "pressure_pred_bar", "pressure_luen_bar", "pressure_demand_bar", "engine_speed_rpm",
@@ -145,7 +143,7 @@ class TcuNode:
         self.inputs = CanInputs()
         self.bench_pressure_bar = math.nan  # log only
         self.duty_pct = 0.0
-        self.mode = MODE_OPEN
+        self.mode = TccMode.OPEN
         self.estimating = False
         self.k = 0
         self.tx_frames = 0
@@ -225,16 +223,16 @@ class TcuNode:
         demand = math.nan
         if not valid:
             # fail-safe: open the clutch (duty 0) until speeds and torque are E2E-VALID and fresh again
-            self.mode, duty = MODE_OPEN, 0.0
+            self.mode, duty = TccMode.OPEN, 0.0
             self.controller.reset()
             if self.pressure_loop is not None:
                 self.pressure_loop.reset()
         elif self.duty_schedule is not None:
-            self.mode = MODE_IDENTIFICATION
+            self.mode = TccMode.IDENTIFICATION
             schedule = self.duty_schedule
             duty = schedule[min(self.k, len(schedule) - 1)]
         else:
-            self.mode = MODE_SLIP_CONTROL
+            self.mode = TccMode.SLIP_CONTROL
             # feedforward at the *target* slip: computing it at the measured slip would cancel the
             # converter's natural slip damping (more slip -> more impeller torque) and destabilise the loop
             ff = self.drivetrain.feedforward_pressure_bar(w_t + target * RADPS_PER_RPM, w_t,
@@ -261,11 +259,11 @@ class TcuNode:
                 if est is not None:
                     est.reset(slip_radps, start)
             self.estimating = True
-        status = STATUS_INPUT_INVALID if not valid else STATUS_VALID
+        status = ObserverStatus.INPUT_INVALID if not valid else ObserverStatus.VALID
         if self.estimating:
             self.pressure_pred_bar = self.predictor.step(duty)  # needs only the TCU's own duty
             # the observers need slip, speeds and torque: while those are not E2E-VALID and fresh they hold
-            # their estimate (published with STATUS_INPUT_INVALID) and resume from it afterwards
+            # their estimate (published with ObserverStatus.INPUT_INVALID) and resume from it afterwards
             if valid and (self.observer is not None or self.luenberger is not None):
                 v = self.predictor.input_v  # this cycle's model input (after the play operator, if any)
                 f = self.drivetrain.known_slip_dynamics(w_e, w_t, inputs.engine_torque_est_nm, speed_mps,
@@ -282,7 +280,7 @@ class TcuNode:
             if self.observer is None:
                 self.pressure_est_bar = self.pressure_pred_bar
         else:
-            status = STATUS_INIT
+            status = ObserverStatus.INIT
 
         self._send(self.command_sender, {"TccMode": self.mode, "TccDuty": duty, "TargetSlip": target}, t_s)
         self._send(self.observer_sender, {"ObserverStatus": status, "PressureEst": self.pressure_est_bar,

@@ -8,7 +8,8 @@ from hil.core.scenario import scenario_from_mapping
 from hil.engines.lockstep import run_lockstep
 from tcc_can import e2e
 from tcc_can.codec import Codec
-from tcu_emulator.node import E2E_STATE_CODES, MODE_OPEN, MODE_SLIP_CONTROL, SIGNAL_COLUMNS
+from tcc_can.enums import TccMode
+from tcu_emulator.node import E2E_STATE_CODES, SIGNAL_COLUMNS
 
 CODEC = Codec.from_dbc()
 CFG = load_bench_config()
@@ -92,10 +93,10 @@ def test_lost_speeds_frame_sends_the_tcu_to_fail_safe_and_back():
     mode = rows[:, COL["mode"]]
     # the last frame before the gap is published at 0.99 s; 5 cycles without one (1.00 .. 1.04) -> INVALID
     assert _first(rows, state == E2E_STATE_CODES[e2e.INVALID], 0.5) == pytest.approx(1.04)
-    assert _first(rows, mode == MODE_OPEN, 0.5) == pytest.approx(1.04)  # fail-safe: clutch open
+    assert _first(rows, mode == TccMode.OPEN, 0.5) == pytest.approx(1.04)  # fail-safe: clutch open
     # frames again from 1.30: one wrong sequence (the counter jumped), then 4 good ones -> VALID at 1.34
     assert _first(rows, state == E2E_STATE_CODES[e2e.VALID], 1.1) == pytest.approx(1.34)
-    assert _first(rows, mode == MODE_SLIP_CONTROL, 1.1) == pytest.approx(1.34)
+    assert _first(rows, mode == TccMode.SLIP_CONTROL, 1.1) == pytest.approx(1.34)
     assert summary["faults_injected"] == {"PT_Speeds:drop": 30}
     assert summary["e2e"]["failsafe_entries"] == 1
     assert summary["e2e"]["messages"]["PT_Speeds"]["cycles_by_state"]["INVALID"] == 30

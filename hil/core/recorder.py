@@ -9,7 +9,8 @@ import os
 import can
 import numpy as np
 
-from tcu_emulator.node import MODE_SLIP_CONTROL, SIGNAL_COLUMNS
+from tcc_can.enums import TccMode
+from tcu_emulator.node import SIGNAL_COLUMNS
 
 SLIP_SETTLE_S = 2.0  # slip error statistics exclude the first seconds (start-up transient)
 STEADY_AFTER_STEP_S = 3.0  # "steady" slip error: samples whose target has not changed for this long
@@ -99,7 +100,7 @@ def error_statistics(rows: list[tuple]) -> dict:
                       ("kf", "pressure_kf_bar")):
         err = (col[name] - col["pressure_true_bar"])[have_truth]
         pressure[key] = {"rms": _rms(err), "max_abs": _max_abs(err)}
-    in_control = (col["mode"] == MODE_SLIP_CONTROL) & (col["t_s"] >= col["t_s"][0] + SLIP_SETTLE_S)
+    in_control = (col["mode"] == TccMode.SLIP_CONTROL) & (col["t_s"] >= col["t_s"][0] + SLIP_SETTLE_S)
     slip_err = (col["slip_rpm"] - col["target_slip_rpm"])[in_control]
     target = col["target_slip_rpm"]
     t = col["t_s"]
