@@ -54,6 +54,10 @@ hysteresis (as PWM dither does on real valves).
 
 Units: pressures bar (gauge), spool position mm, time s, flows m^3/s inside.  No scipy here: this
 module runs in the real-time plant process.
+
+The fixed-step integrator the plant runs (``ActuatorStepper``) and the settled state
+(``actuator_initial_state``) are in ``plant_sim.actuator_stepper``; the helpers here without a leading
+underscore (derived constants, derivatives, table lookup, orifice law) are shared with it.
 """
 
 from __future__ import annotations
@@ -71,8 +75,6 @@ __all__ = [
     "N_STATES",
     "STATE_NAMES",
     "ActuatorParams",
-    "ActuatorStepper",
-    "actuator_initial_state",
     "actuator_output_bar",
     "actuator_rhs",
     "oil_viscosity_cSt",
@@ -192,7 +194,7 @@ def oil_viscosity_cSt(temp_degC: float, nu40_cSt: float, nu100_cSt: float) -> fl
 # PWM-period averages of the switching solenoid valve
 
 
-def _armature_rate(i_A: float, a: float, i_pull: float, i_drop: float, rate: float) -> float:
+def armature_rate(i_A: float, a: float, i_pull: float, i_drop: float, rate: float) -> float:
     """Armature speed [stroke/s]: moves towards the inlet seat while the current exceeds the gap-dependent
     threshold (pull-in at a = 0, drop-out at a = 1: the magnetic latch), else back; 0 at the seats."""
     if i_A > i_pull + (i_drop - i_pull) * a:
@@ -200,7 +202,7 @@ def _armature_rate(i_A: float, a: float, i_pull: float, i_drop: float, rate: flo
     return -rate if a > 0.0 else 0.0
 
 
-def _open_fractions(a: float, ov_in: float, ov_ex: float) -> tuple[float, float]:
+def open_fractions(a: float, ov_in: float, ov_ex: float) -> tuple[float, float]:
     """Inlet and exhaust opening, fraction of the full seat area, at armature stroke ``a``."""
     f_in = (a - ov_in) / (1.0 - ov_in)
     f_ex = (1.0 - ov_ex - a) / (1.0 - ov_ex)
@@ -282,7 +284,7 @@ def _pwm_tables(carrier_hz, v_supply, r_ohm, l_h, i_pull, i_drop, travel_s, ov_i
             tuple(m["ps"].tolist()))
 
 
-def _lookup(table, u: float) -> float:
+def table_lookup(table, u: float) -> float:
     """Linear interpolation in a table sampled uniformly on u in [0, 1]."""
     n = len(table) - 1
     if u <= 0.0:
@@ -299,7 +301,7 @@ def _lookup(table, u: float) -> float:
 # derived constants (SI inside; pressures in bar)
 
 
-class _Consts:
+class DerivedConstants:
     """Derived constants of one parameter set, computed once (plain floats for the inner loops)."""
 
     def __init__(self, p: ActuatorParams) -> None:
@@ -369,17 +371,17 @@ class _Consts:
 
 
 @functools.lru_cache(maxsize=32)
-def _consts(p: ActuatorParams) -> _Consts:
-    return _Consts(p)
+def derived_constants(p: ActuatorParams) -> DerivedConstants:
+    return DerivedConstants(p)
 
 
-def _sqrtr(dp: float, t2: float) -> float:
+def signed_sqrt(dp: float, t2: float) -> float:
     """Signed, regularised square root: sign(dp) sqrt|dp| outside a laminar core of width sqrt(t2)."""
     return dp / math.sqrt(math.sqrt(dp * dp + t2))
 
 
-def _dsqrtr(dp: float, t2: float) -> float:
-    """d/d(dp) of ``_sqrtr``."""
+def signed_sqrt_slope(dp: float, t2: float) -> float:
+    """d/d(dp) of ``signed_sqrt``."""
     r = dp * dp + t2
     return (1.0 - 0.5 * dp * dp / r) / math.sqrt(math.sqrt(r))
 
@@ -400,8 +402,8 @@ def solenoid_pressure_bar(x: np.ndarray) -> float:
 # continuous-time model (internal units: A, stroke, bar, m, m/s, m)
 
 
-def _deriv(c: _Consts, t_s: float, d: float, i_a: float, a: float, pm: float, ps: float, xs: float,
-           vs: float, z: float, pe: float, pd: float) -> tuple[float, ...]:
+def internal_derivatives(c: DerivedConstants, t_s: float, d: float, i_a: float, a: float, pm: float,
+                         ps: float, xs: float, vs: float, z: float, pe: float, pd: float) -> tuple[float, ...]:
     """Derivatives in internal units (spool position m, velocity m/s, friction state m)."""
     t2 = c.t2
     k = c.korif
@@ -409,21 +411,21 @@ def _deriv(c: _Consts, t_s: float, d: float, i_a: float, a: float, pm: float, ps
     if c.ripple:
         u = _pwm_level(t_s, d, c.carrier_hz)
         di = (c.v_supply * u - c.r_ohm * i_a) / c.l_h
-        da = _armature_rate(i_a, a, c.i_pull, c.i_drop, c.arm_rate)
-        f_in, f_ex = _open_fractions(min(max(a, 0.0), 1.0), c.ov_in, c.ov_ex)
+        da = armature_rate(i_a, a, c.i_pull, c.i_drop, c.arm_rate)
+        f_in, f_ex = open_fractions(min(max(a, 0.0), 1.0), c.ov_in, c.ov_ex)
     else:
         di = (c.v_supply * d * 0.01 - c.r_ohm * i_a) / c.l_h
-        da = (_lookup(c.tab_a_of_duty, i_a / c.i_full) - a) / c.tau_arm
-        f_in = _lookup(c.tab_in_of_a, a)
-        f_ex = _lookup(c.tab_ex_of_a, a)
+        da = (table_lookup(c.tab_a_of_duty, i_a / c.i_full) - a) / c.tau_arm
+        f_in = table_lookup(c.tab_in_of_a, a)
+        f_ex = table_lookup(c.tab_ex_of_a, a)
     # modulator valve (quasi-static reducing/relieving spool) and solenoid chamber
     s = (c.p_set - pm) / c.band
     if s > 0.0:
-        q_mod = k * c.a_mfeed * (s if s < 1.0 else 1.0) * _sqrtr(c.p_line - pm, t2)
+        q_mod = k * c.a_mfeed * (s if s < 1.0 else 1.0) * signed_sqrt(c.p_line - pm, t2)
     else:
-        q_mod = -k * c.a_mrel * (-s if s > -1.0 else 1.0) * _sqrtr(pm, t2)
-    q_sin = k * c.a_in * f_in * _sqrtr(pm - ps, t2)
-    q_sex = k * c.a_ex * f_ex * _sqrtr(ps, t2)
+        q_mod = -k * c.a_mrel * (-s if s > -1.0 else 1.0) * signed_sqrt(pm, t2)
+    q_sin = k * c.a_in * f_in * signed_sqrt(pm - ps, t2)
+    q_sex = k * c.a_ex * f_ex * signed_sqrt(ps, t2)
     dpm = (q_mod - c.g_cons * pm - q_sin) / c.c_mod
     dps = (q_sin - q_sex - c.a_sig * vs) / c.c_sol
     # control valve metering: feed edges overlapped, exhaust edges underlapped
@@ -440,8 +442,8 @@ def _deriv(c: _Consts, t_s: float, d: float, i_a: float, a: float, pm: float, ps
     dle = c.p_line - pe
     dld = c.p_line - pd
     q_conv = c.g_conv * (pe - pd)
-    dpe = (kw * op * _sqrtr(dle, t2) - kx * xe * _sqrtr(pe, t2) - q_conv - c.g_eng * pe) / c.c_eng
-    dpd = (kw * on * _sqrtr(dld, t2) - kx * xd * _sqrtr(pd, t2) + q_conv - c.g_dis * pd) / c.c_dis
+    dpe = (kw * op * signed_sqrt(dle, t2) - kx * xe * signed_sqrt(pe, t2) - q_conv - c.g_eng * pe) / c.c_eng
+    dpd = (kw * on * signed_sqrt(dld, t2) - kx * xd * signed_sqrt(pd, t2) + q_conv - c.g_dis * pd) / c.c_dis
     # spool forces: signal, preload + springs, feedback, dashpot, Dahl friction, flow forces, stops
     f_flow = c.k_ff * (c.width * (on * abs(dld) - op * abs(dle)) + c.width_ex * (xe * abs(pe) - xd * abs(pd)))
     force = (c.a_sig * ps * 1e5 - c.f0 - c.k_spring * xs - c.a_fb * (pe - pd) * 1e5 - c.c_dash * vs
@@ -463,321 +465,13 @@ def actuator_rhs(t_s: float, x: np.ndarray, duty_pct: float, p: ActuatorParams) 
     ``scipy.integrate.solve_ivp(lambda t, x: actuator_rhs(t, x, duty, p), ...)``.  With
     ``p.pwm_ripple`` the right-hand side switches with the PWM (discontinuous in t).
     """
-    c = _consts(p)
+    c = derived_constants(p)
     i_a, a, pm, ps, x_mm, v_mm, z_um, pe, pd = (float(v) for v in x)
     d = min(max(float(duty_pct), 0.0), 100.0)
-    r = _deriv(c, t_s, d, i_a, a, pm, ps, x_mm * 1e-3, v_mm * 1e-3, z_um * 1e-6, pe, pd)
+    r = internal_derivatives(c, t_s, d, i_a, a, pm, ps, x_mm * 1e-3, v_mm * 1e-3, z_um * 1e-6, pe, pd)
     return np.array([r[0], r[1], r[2], r[3], r[4] * 1e3, r[5] * 1e3, r[6] * 1e6, r[7], r[8]])
 
 
 def actuator_output_bar(x: np.ndarray, p: ActuatorParams) -> float:
     """Differential clutch pressure P_c = P_engage - P_disengage [bar] (positive engages)."""
     return float(x[IDX_ENGAGE] - x[IDX_DISENGAGE])
-
-
-# ----------------------------------------------------------------------------------------------
-# fixed-step integrator
-
-_GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
-
-
-class ActuatorStepper:
-    """Fixed-step integrator for the plant loop (``dt_s`` = 1 ms nominal), duty held over a step.
-
-    Averaged model (``pwm_ripple=False``): ``n_sub`` sub-steps (default 4 per ms) of the two-stage
-    Rosenbrock-W method ROS2 (Verwer et al. 1999; 2nd order for any Jacobian approximation, L-stable).
-    Its W matrix holds the stiff parts: the diagonal of the Jacobian for coil, armature and the four
-    pressures (the modulator and solenoid chambers are very stiff), evaluated once per step, and the
-    full 3x3 block of the spool (spring + inner spring + end stops, dashpot, Dahl friction stiffness
-    ``|v|/z_max`` at the quasi-static spool speed), refreshed every sub-step.  Equilibria of
-    ``actuator_rhs`` are fixed points and the stiff modes are damped, not ringing, so a constant duty
-    gives a smooth output.  Measured against Radau (rtol 1e-8) on a 2 s duty profile: max |dP_c|
-    ~0.01 bar at 4 sub-steps (error ~ h^2), ~30 us per 1 ms step in CPython.
-
-    Switching model (``pwm_ripple=True``): ``n_sub`` (default 8 per ms) semi-implicit Euler sub-steps;
-    the coil is integrated exactly across the PWM switching instants.
-    """
-
-    def __init__(self, p: ActuatorParams, dt_s: float, x0: np.ndarray | None = None,
-                 duty_pct: float = 60.0, n_sub: int | None = None) -> None:
-        if dt_s <= 0.0:
-            raise ValueError("dt_s must be positive")
-        self.p = p
-        self.dt_s = float(dt_s)
-        self._c = _consts(p)
-        if n_sub is None:
-            h_max = 1.25e-4 if p.pwm_ripple else 2.5e-4
-            n_sub = max(1, int(math.ceil(self.dt_s / h_max - 1e-9)))
-        self.n_sub = int(n_sub)
-        self._h = self.dt_s / self.n_sub
-        self.x = np.array(x0, dtype=float) if x0 is not None else actuator_initial_state(p, duty_pct)
-        if self.x.shape != (N_STATES,):
-            raise ValueError(f"x0 must have {N_STATES} elements")
-
-    def reset(self, duty_pct: float) -> None:
-        """Back to the settled state at ``duty_pct``."""
-        self.x = actuator_initial_state(self.p, duty_pct)
-
-    def step(self, t_s: float, duty_pct: float) -> float:
-        """Advance ``self.x`` from ``t_s`` by ``dt_s`` at constant duty; return P_c [bar]."""
-        d = duty_pct if duty_pct > 0.0 else 0.0
-        d = d if d < 100.0 else 100.0
-        i_a, a, pm, ps, x_mm, v_mm, z_um, pe, pd = self.x.tolist()
-        y = (i_a, a, pm, ps, x_mm * 1e-3, v_mm * 1e-3, z_um * 1e-6, pe, pd)
-        if self._c.ripple:
-            y = self._substeps_switching(t_s, d, y)
-        else:
-            y = self._substeps_ros2(t_s, d, y)
-        i_a, a, pm, ps, xs, vs, z, pe, pd = y
-        self.x[:] = (i_a, a, pm, ps, xs * 1e3, vs * 1e3, z * 1e6, pe, pd)
-        return pe - pd
-
-    def _substeps_ros2(self, t_s: float, d: float, y: tuple) -> tuple:
-        c = self._c
-        h = self._h
-        g = _GAMMA_ROS2 * h
-        i_a, a, pm, ps, xs, vs, z, pe, pd = y
-        # --- W = I - g J (diagonal + spool block) at the start of the step, kept for its sub-steps
-        t2 = c.t2
-        k = c.korif
-        f_in = _lookup(c.tab_in_of_a, a)
-        f_ex = _lookup(c.tab_ex_of_a, a)
-        s = (c.p_set - pm) / c.band
-        if 0.0 < s < 1.0:
-            jm = k * c.a_mfeed * (-_sqrtr(c.p_line - pm, t2) / c.band - s * _dsqrtr(c.p_line - pm, t2))
-        elif s >= 1.0:
-            jm = -k * c.a_mfeed * _dsqrtr(c.p_line - pm, t2)
-        elif s > -1.0:
-            jm = -k * c.a_mrel * (_sqrtr(pm, t2) / c.band - s * _dsqrtr(pm, t2))
-        else:
-            jm = -k * c.a_mrel * _dsqrtr(pm, t2)
-        dsin = k * c.a_in * f_in * _dsqrtr(pm - ps, t2)
-        w_i = 1.0 / (1.0 + g * c.r_ohm / c.l_h)
-        w_a = 1.0 / (1.0 + g / c.tau_arm)
-        w_m = 1.0 / (1.0 - g * (jm - c.g_cons - dsin) / c.c_mod)
-        w_s = 1.0 / (1.0 + g * (dsin + k * c.a_ex * f_ex * _dsqrtr(ps, t2)) / c.c_sol)
-        op = xs - c.overlap
-        on = -xs - c.overlap
-        xe = c.underlap - xs
-        xd = c.underlap + xs
-        je = k * c.width_ex * _dsqrtr(pe, t2) * xe if xe > 0.0 else 0.0
-        if op > 0.0:
-            je += k * c.width * op * _dsqrtr(c.p_line - pe, t2)
-        jd = k * c.width_ex * _dsqrtr(pd, t2) * xd if xd > 0.0 else 0.0
-        if on > 0.0:
-            jd += k * c.width * on * _dsqrtr(c.p_line - pd, t2)
-        w_e = 1.0 / (1.0 + g * (je + c.g_conv + c.g_eng) / c.c_eng)
-        w_d = 1.0 / (1.0 + g * (jd + c.g_conv + c.g_dis) / c.c_dis)
-        mass = c.mass
-        g_cm = g * c.c_dash / mass
-        g_zm = g / c.z_max
-        gs0 = g * c.sigma0 / mass
-        deriv = _deriv
-        t = t_s
-        for _ in range(self.n_sub):
-            # stage 1: W k1 = f(y)
-            r0, r1, r2, r3, r4, r5, r6, r7, r8 = deriv(c, t, d, i_a, a, pm, ps, xs, vs, z, pe, pd)
-            # spool block of W, refreshed every sub-step: the Dahl stiffness |v|/z_max is taken at the
-            # larger of |v| and the quasi-static speed |F_drive|/c the spool reaches within ~m/c
-            k_eff = c.k_spring
-            if xs > c.x_spring2:
-                k_eff += c.k_spring2
-            if xs > c.stroke or xs < -c.stroke:
-                k_eff += c.k_stop
-            v_w = abs(r5 * mass / c.c_dash + vs)
-            v_w = v_w if v_w > abs(vs) else abs(vs)
-            alpha = 1.0 / (1.0 + g_zm * v_w)
-            gz = g * (1.0 - (z if vs >= 0.0 else -z) / c.z_max)  # g * d(dz/dt)/dv
-            gk = g * k_eff / mass
-            gsa = gs0 * alpha
-            w_v = 1.0 / (1.0 + g_cm + g * gk + gsa * gz)
-            a0 = r0 * w_i
-            a1 = r1 * w_a
-            a2 = r2 * w_m
-            a3 = r3 * w_s
-            a5 = (r5 - gk * r4 - gsa * r6) * w_v
-            a4 = r4 + g * a5
-            a6 = alpha * (r6 + gz * a5)
-            a7 = r7 * w_e
-            a8 = r8 * w_d
-            # stage 2: W k2 = f(y + h k1) - 2 k1
-            r0, r1, r2, r3, r4, r5, r6, r7, r8 = deriv(
-                c, t + h, d, i_a + h * a0, a + h * a1, pm + h * a2, ps + h * a3, xs + h * a4, vs + h * a5,
-                z + h * a6, pe + h * a7, pd + h * a8)
-            r4 -= 2.0 * a4
-            r5 -= 2.0 * a5
-            r6 -= 2.0 * a6
-            b5 = (r5 - gk * r4 - gsa * r6) * w_v
-            b4 = r4 + g * b5
-            b6 = alpha * (r6 + gz * b5)
-            # y += h (3/2 k1 + 1/2 k2)
-            i_a += h * (1.5 * a0 + 0.5 * (r0 - 2.0 * a0) * w_i)
-            a += h * (1.5 * a1 + 0.5 * (r1 - 2.0 * a1) * w_a)
-            pm += h * (1.5 * a2 + 0.5 * (r2 - 2.0 * a2) * w_m)
-            ps += h * (1.5 * a3 + 0.5 * (r3 - 2.0 * a3) * w_s)
-            xs += h * (1.5 * a4 + 0.5 * b4)
-            vs += h * (1.5 * a5 + 0.5 * b5)
-            z += h * (1.5 * a6 + 0.5 * b6)
-            pe += h * (1.5 * a7 + 0.5 * (r7 - 2.0 * a7) * w_e)
-            pd += h * (1.5 * a8 + 0.5 * (r8 - 2.0 * a8) * w_d)
-            t += h
-        # the mean stroke and the bristle deflection are bounded physically; keep round-off inside
-        a = 0.0 if a < 0.0 else (1.0 if a > 1.0 else a)
-        zm = c.z_max
-        z = -zm if z < -zm else (zm if z > zm else z)
-        return (i_a, a, pm, ps, xs, vs, z, pe, pd)
-
-    def _substeps_switching(self, t_s: float, d: float, y: tuple) -> tuple:
-        c = self._c
-        h = self._h
-        t2 = c.t2
-        k = c.korif
-        kw = k * c.width
-        kx = k * c.width_ex
-        kin = k * c.a_in
-        kex = k * c.a_ex
-        mass = c.mass
-        zmax = c.z_max
-        p_line = c.p_line
-        i_a, a, pm, ps, xs, vs, z, pe, pd = y
-        t = t_s
-        for _ in range(self.n_sub):
-            i_a = _coil_pwm_exact(i_a, t, h, d, c)
-            a += h * _armature_rate(i_a, a, c.i_pull, c.i_drop, c.arm_rate)
-            a = 0.0 if a < 0.0 else (1.0 if a > 1.0 else a)
-            f_in, f_ex = _open_fractions(a, c.ov_in, c.ov_ex)
-            t += h
-            # modulator and solenoid pressures, each linearly implicit in itself
-            r = _deriv(c, t, d, i_a, a, pm, ps, xs, vs, z, pe, pd)
-            s = (c.p_set - pm) / c.band
-            if 0.0 < s < 1.0:
-                jm = k * c.a_mfeed * (-_sqrtr(p_line - pm, t2) / c.band - s * _dsqrtr(p_line - pm, t2))
-            elif s >= 1.0:
-                jm = -k * c.a_mfeed * _dsqrtr(p_line - pm, t2)
-            elif s > -1.0:
-                jm = -k * c.a_mrel * (_sqrtr(pm, t2) / c.band - s * _dsqrtr(pm, t2))
-            else:
-                jm = -k * c.a_mrel * _dsqrtr(pm, t2)
-            dsin = kin * f_in * _dsqrtr(pm - ps, t2)
-            pm += h * r[2] / (1.0 - h * (jm - c.g_cons - dsin) / c.c_mod)
-            ps += h * r[3] / (1.0 + h * (dsin + kex * f_ex * _dsqrtr(ps, t2)) / c.c_sol)
-            # spool block, linearly implicit in spring/stop, dashpot and friction stiffness
-            r = _deriv(c, t, d, i_a, a, pm, ps, xs, vs, z, pe, pd)
-            k_eff = c.k_spring
-            if xs > c.x_spring2:
-                k_eff += c.k_spring2
-            if xs > c.stroke or xs < -c.stroke:
-                k_eff += c.k_stop
-            alpha = 1.0 / (1.0 + h * abs(vs) / zmax)
-            hm = h / mass
-            # r[5] holds the full force / mass at (x, v, z); implicit corrections for the linear terms
-            dv = (r[5] * h - hm * (h * k_eff * vs + c.sigma0 * (alpha * (z + h * vs) - z))) / (
-                1.0 + hm * (c.c_dash + h * k_eff + h * c.sigma0 * alpha))
-            vs += dv
-            xs += h * vs
-            z = alpha * (z + h * vs)
-            z = -zmax if z < -zmax else (zmax if z > zmax else z)
-            # chamber pressures, each linearly implicit in itself
-            r = _deriv(c, t, d, i_a, a, pm, ps, xs, vs, z, pe, pd)
-            op = xs - c.overlap
-            on = -xs - c.overlap
-            xe = c.underlap - xs
-            xd = c.underlap + xs
-            je = kx * _dsqrtr(pe, t2) * xe if xe > 0.0 else 0.0
-            if op > 0.0:
-                je += kw * op * _dsqrtr(p_line - pe, t2)
-            jd = kx * _dsqrtr(pd, t2) * xd if xd > 0.0 else 0.0
-            if on > 0.0:
-                jd += kw * on * _dsqrtr(p_line - pd, t2)
-            pe += h * r[7] / (1.0 + h * (je + c.g_conv + c.g_eng) / c.c_eng)
-            pd += h * r[8] / (1.0 + h * (jd + c.g_conv + c.g_dis) / c.c_dis)
-        return (i_a, a, pm, ps, xs, vs, z, pe, pd)
-
-
-def _coil_pwm_exact(i_a: float, t0: float, h: float, duty_pct: float, c: _Consts) -> float:
-    """Coil current after [t0, t0+h] under the on/off PWM, exact across the switching instants.
-
-    The PWM period starts switched on; segments between switching instants are integrated exactly,
-    the level of a segment is taken at its midpoint (robust against rounding at the instants).
-    """
-    period = 1.0 / c.carrier_hz
-    on_s = duty_pct * 0.01 * period
-    t_end = t0 + h
-    k = math.floor(t0 / period)
-    cuts = []
-    while True:
-        base = k * period
-        for tc in (base, base + on_s):
-            if t0 < tc < t_end:
-                cuts.append(tc)
-        if base + period >= t_end:
-            break
-        k += 1
-    cuts.sort()
-    cuts.append(t_end)
-    tau = c.tau_coil
-    t = t0
-    for tc in cuts:
-        seg = tc - t
-        if seg <= 0.0:
-            continue
-        mid = 0.5 * (t + tc)
-        ph = mid - math.floor(mid / period) * period
-        target = c.i_full if ph < on_s else 0.0
-        i_a = target + (i_a - target) * math.exp(-seg / tau)
-        t = tc
-    return i_a
-
-
-# ----------------------------------------------------------------------------------------------
-# settled state
-
-
-def _guess_state(p: ActuatorParams, duty_pct: float) -> np.ndarray:
-    c = _consts(p)
-    d = min(max(duty_pct, 0.0), 100.0)
-    i_a = c.i_full * d * 0.01
-    a = _lookup(c.tab_a_of_duty, d * 0.01)
-    pm = c.p_set - 0.1
-    f_in = _lookup(c.tab_in_of_a, a)
-    f_ex = _lookup(c.tab_ex_of_a, a)
-    num = (c.a_in * f_in) ** 2
-    den = num + (c.a_ex * f_ex) ** 2
-    ps = pm * num / den if den > 0.0 else 0.0
-    return np.array([i_a, a, pm, ps, 0.0, 0.0, 0.0, 0.0, 0.0])
-
-
-@functools.lru_cache(maxsize=64)
-def _settled(p: ActuatorParams, duty_pct: float) -> tuple[float, ...]:
-    d_below = max(duty_pct - 3.0, 0.0)
-    st = ActuatorStepper(p, 1e-3, x0=_guess_state(p, d_below))
-    t = 0.0
-    for _ in range(1000):
-        st.step(t, d_below)
-        t += 1e-3
-    for k in range(1, 501):  # approach from below by a slow ramp: no overshoot, so the friction state
-        st.step(t, d_below + (duty_pct - d_below) * k / 500.0)  # is that of the rising branch
-        t += 1e-3
-    prev = None
-    for _ in range(60):  # hold until P_c and p_s move less than 1e-5 bar in 0.5 s (at most 30 s)
-        for _ in range(500):
-            st.step(t, duty_pct)
-            t += 1e-3
-        now = (actuator_output_bar(st.x, p), float(st.x[IDX_SOLENOID]))
-        if p.pwm_ripple:
-            if t > 3.0:
-                break
-        elif prev is not None and max(abs(now[0] - prev[0]), abs(now[1] - prev[1])) < 1e-5:
-            break
-        prev = now
-    return tuple(st.x.tolist())
-
-
-def actuator_initial_state(p: ActuatorParams, duty_pct: float) -> np.ndarray:
-    """A settled state at ``duty_pct`` [%], as a new array (units of ``STATE_NAMES``).
-
-    Simulated with :class:`ActuatorStepper`: 1 s at 3 % below, a 0.5 s ramp, then held until P_c and
-    the solenoid pressure move less than 1e-5 bar in 0.5 s (3 s with ``pwm_ripple``).  Approached from
-    below, so the friction state is that of the rising branch.  Cached per (parameters, duty).
-    """
-    return np.array(_settled(p, float(duty_pct)))

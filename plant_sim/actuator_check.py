@@ -1,8 +1,8 @@
 """Bench measurements of the truth actuator (``plant_sim.actuator``), the way a test engineer would.
 
-Everything runs on simulated time through :class:`~plant_sim.actuator.ActuatorStepper` at the plant step
-(1 ms), so the numbers are those of the model the plant actually integrates.  Pure functions: no CLI,
-no files except the PNG of :func:`plot_characterisation`.
+Everything runs on simulated time through :class:`~plant_sim.actuator_stepper.ActuatorStepper` at the
+plant step (1 ms), so the numbers are those of the model the plant actually integrates.  Pure functions:
+no CLI, no files except the PNG of :func:`plot_characterisation`.
 
 Methods (also in each docstring):
 
@@ -29,9 +29,8 @@ from plant_sim.actuator import (
     IDX_ENGAGE,
     IDX_SOLENOID,
     ActuatorParams,
-    ActuatorStepper,
-    actuator_initial_state,
 )
+from plant_sim.actuator_stepper import ActuatorStepper, actuator_initial_state
 
 __all__ = [
     "characterise",

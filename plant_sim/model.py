@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import actuator as act
+from .actuator_stepper import ActuatorStepper
 from .clutch import (
     ClutchParams,
     clutch_capacity_nm,
@@ -129,7 +130,7 @@ class Plant:
                     if engine_torque_nm is None else engine_torque_nm)
         self.locked = False
         self.t_s = 0.0
-        self.actuator = act.ActuatorStepper(params.actuator, params.step_s, duty_pct=inputs.duty_pct)
+        self.actuator = ActuatorStepper(params.actuator, params.step_s, duty_pct=inputs.duty_pct)
         self.pressure_bar = act.actuator_output_bar(self.actuator.x, params.actuator)
         self.lock_events = 0
 

@@ -17,8 +17,6 @@ from plant_sim.actuator import (
     N_STATES,
     STATE_NAMES,
     ActuatorParams,
-    ActuatorStepper,
-    actuator_initial_state,
     actuator_output_bar,
     actuator_rhs,
 )
@@ -32,6 +30,7 @@ from plant_sim.actuator_check import (
     steady_state_map,
     step_response,
 )
+from plant_sim.actuator_stepper import ActuatorStepper, actuator_initial_state
 
 NOMINAL = ActuatorParams()
 

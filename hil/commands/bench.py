@@ -23,7 +23,7 @@ from hil.core.plant_assembly import build_plant_node
 from hil.core.scenario import load_scenario
 from hil.core.tcu_assembly import build_tcu_node
 from hil.engines.lockstep import run_lockstep
-from plant_sim.actuator import ActuatorStepper
+from plant_sim.actuator_stepper import ActuatorStepper
 from tcc_can.codec import Codec
 
 LOCKSTEP_SCENARIO = "slip-steps"
