@@ -1,7 +1,7 @@
 """The identified hydraulic-actuator model as the TCU loads and runs it (paper Sec. 3).
 
 This module runs inside the real-time TCU process: it imports numpy, math and yaml only (no scipy,
-never ``plant_sim``). The model file is written by :func:`tcu_emulator.identification.write_model_yaml`.
+never ``plant_sim``). The model file is written by :func:`tcu_design.identification.write_model_yaml`.
 
 Conventions (also written into the file under ``conventions``):
 

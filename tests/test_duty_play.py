@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from tcu_emulator import identification as idf
+from tcu_design import identification as idf
 from tcu_emulator.actuator_model import DutyPlay, Predictor, play_array
 
 DT = 0.01

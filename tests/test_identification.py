@@ -12,7 +12,7 @@ import scipy.linalg
 import scipy.signal
 import yaml
 
-from tcu_emulator import identification as idf
+from tcu_design import identification as idf
 from tcu_emulator.actuator_model import IdentifiedActuator, Predictor, load_actuator_model
 
 DT = 0.01

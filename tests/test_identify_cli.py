@@ -10,8 +10,8 @@ from hil.cli import main
 from hil.core.config import load_bench_config
 from hil.core.scenario import scenario_from_mapping
 from hil.engines.lockstep import run_lockstep
+from tcu_design.identification import multisine
 from tcu_emulator.actuator_model import load_actuator_model
-from tcu_emulator.identification import multisine
 
 
 def _write_csv(path, t, u, p):

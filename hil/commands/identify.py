@@ -43,7 +43,7 @@ from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import load_scenario, with_duration
 from hil.engines.lockstep import run_lockstep
 from plant_sim.actuator_check import steady_state_map
-from tcu_emulator import identification as ident
+from tcu_design import identification as ident
 
 MODEL_FILE = "model.yaml"
 DATA_FILE = "identification_data.csv"
