@@ -13,6 +13,7 @@ import scipy.signal
 import yaml
 
 from tcu_design import identification as idf
+from tcu_design.identification import fits
 from tcu_emulator.actuator_model import IdentifiedActuator, Predictor, load_actuator_model
 
 DT = 0.01
@@ -580,7 +581,7 @@ def test_hammerstein_static_noise_free_recovers_dynamics_and_static_curve():
     np.testing.assert_allclose(idf.static_prediction(h, grid), static_true(grid), rtol=1e-8, atol=1e-10)
     assert idf.simulation_mse(h, U_VAL, hammerstein_plant(U_VAL)) < 1e-15
     # the unit-static-gain LS on its own: exact for a linear plant with the right gain
-    a, b = idf._dc_constrained_ls(U_FIT - U_OFF, linear_plant(U_FIT), 2, 2, K_STATIC)
+    a, b = fits._dc_constrained_ls(U_FIT - U_OFF, linear_plant(U_FIT), 2, 2, K_STATIC)
     np.testing.assert_allclose(a, A5, atol=1e-8)
     np.testing.assert_allclose(b, B5, atol=1e-10)
 
