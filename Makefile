@@ -1,20 +1,23 @@
 # make hil: run the bench (vcan0 if it can be had, else python-can-remote on 127.0.0.1)
-# make test: run the test suite. Both create the virtual environment .venv on first use.
+# make test: run the test suite. make lint: ruff, mypy and the import contracts (pinned versions).
+# All create the virtual environment .venv on first use, with every extra at the versions of constraints.txt.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
+EXTRAS := plot,remote,test,lint
 DURATION ?= 30
 SCENARIO ?= slip-steps
 OUT ?= runs/$(shell date +%Y%m%d-%H%M%S)
+PACKAGES := tcc_can plant_sim tcu_emulator tcu_design hil
 
-.PHONY: hil test lint bench clean venv
+.PHONY: hil test lint clean venv
 
 venv: $(VENV)/.installed
 
-$(VENV)/.installed: pyproject.toml
+$(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[test]'
+	$(BIN)/pip install --quiet -c constraints.txt -e '.[$(EXTRAS)]'
 	touch $@
 
 hil: venv
@@ -23,9 +26,13 @@ hil: venv
 test: venv
 	$(BIN)/python -m pytest -q
 
+# all three run; the target fails if any of them does (mypy and import-linter read pyproject.toml)
 lint: venv
-	$(BIN)/pip install --quiet ruff
-	$(BIN)/ruff check hil plant_sim tcu_emulator tests
+	@status=0; \
+	$(BIN)/ruff check $(PACKAGES) tests || status=1; \
+	$(BIN)/mypy || status=1; \
+	$(BIN)/lint-imports || status=1; \
+	exit $$status
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache .import_linter_cache

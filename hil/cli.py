@@ -16,6 +16,7 @@ import threading
 
 from hil.commands.common import EXIT_BAD_INPUT, EXIT_CHECKS_FAILED, Parser, UsageError
 from hil.core.config_loader import ConfigError
+from hil.core.extras import MissingExtraError
 
 # subcommand -> module in hil.commands (the order of ``hil --help``)
 COMMANDS = {
@@ -57,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ConfigError, UsageError, ValueError, OSError) as exc:
+    except (ConfigError, UsageError, ValueError, OSError, MissingExtraError) as exc:
         if args.debug:
             raise
         print(f"error: {exc}", file=sys.stderr)

@@ -10,6 +10,7 @@ supervision state machine over many frames is a separate concern and builds on `
 """
 from __future__ import annotations
 
+import importlib.resources
 import os
 from collections import Counter
 from dataclasses import dataclass, field
@@ -20,8 +21,8 @@ from cantools.autosar.end_to_end import apply_profile2_crc, check_profile2_crc
 
 from . import e2e
 
-DEFAULT_DBC_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "dbc",
-                                "tcc_hil.dbc")
+# The repository's dbc/ is installed as the data package ``tcc_can.dbc`` (pyproject.toml: package-dir).
+DEFAULT_DBC_PATH = os.fspath(importlib.resources.files("tcc_can.dbc") / "tcc_hil.dbc")
 E2E_ATTRIBUTE = "E2EDataIdBase"
 COUNTER_MODULO = 16
 

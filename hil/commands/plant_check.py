@@ -10,6 +10,7 @@ import json
 import os
 
 from hil.core.config import load_bench_config
+from hil.core.extras import require
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import Scenario
 from plant_sim.actuator_check import characterise, plot_characterisation
@@ -18,6 +19,7 @@ ACTUATOR_FILE = "actuator.json"
 
 
 def run_plant_check(args) -> int:
+    require("matplotlib", "hil plant-check (actuator.png)")
     cfg = load_bench_config(args.config)
     scenario = Scenario(variations=tuple(args.variation or ()), source="--variation")
     params = scenario_plant_params(cfg, scenario).actuator

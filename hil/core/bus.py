@@ -19,6 +19,7 @@ from urllib.parse import urlparse
 import can
 
 from hil.core.config_loader import ConfigError
+from hil.core.extras import require
 from hil.core.tcu_config import BusConfig
 
 DEFAULT_REMOTE_PORT = 54701
@@ -61,6 +62,7 @@ def open_bus(cfg: BusConfig, *, lockstep: bool = False) -> can.BusABC:
             return can.Bus(interface="virtual", channel=cfg.channel, receive_own_messages=False,
                            preserve_timestamps=lockstep)
         if cfg.interface == "remote":
+            require("can_remote", "--bus remote")
             return can.Bus(interface="remote", channel=cfg.remote_url, bitrate=cfg.bitrate)
         if cfg.interface == "socketcan":
             return can.Bus(interface="socketcan", channel=cfg.channel)
@@ -100,6 +102,7 @@ class RemoteServer:
         self.stop()
 
     def start(self, timeout_s: float = 10.0) -> None:
+        require("can_remote", "--bus remote (its server)")
         try:  # refuse a port someone else serves: we would silently join their bus
             with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
                 probe.bind(("127.0.0.1", self.port))

@@ -14,18 +14,19 @@ from dataclasses import dataclass, field
 from hil.core.config_loader import (
     CONFIG_DIR,
     DEFAULT_CONFIG_PATH,
-    PROJECT_DIR,
     SCENARIO_DIR,
     ConfigError,
     build,
+    read_config_file,
     read_yaml,
+    resolve_file_keys,
     resolve_path,
 )
 from hil.core.tcu_config import BusConfig, DiagnosisConfig, ObserverConfig, TcuSideConfig, check_tcu_consistency
 from plant_sim.model import PlantParams
 from plant_sim.node import PlantNodeParams
 
-__all__ = ["CONFIG_DIR", "DEFAULT_CONFIG_PATH", "PROJECT_DIR", "SCENARIO_DIR", "BenchConfig", "BusConfig",
+__all__ = ["CONFIG_DIR", "DEFAULT_CONFIG_PATH", "SCENARIO_DIR", "BenchConfig", "BusConfig",
            "ConfigError", "DiagnosisConfig", "ObserverConfig", "apply_variation", "build", "load_bench_config",
            "read_yaml", "with_overrides"]
 
@@ -48,25 +49,24 @@ def load_bench_config(path: str | None = None) -> BenchConfig:
     if path and os.path.abspath(path) != os.path.abspath(DEFAULT_CONFIG_PATH):
         cfg, variations = _apply_file(cfg, variations, path)
     _check_consistency(cfg, path or DEFAULT_CONFIG_PATH)
-    model_file = resolve_path(cfg.actuator_model_file, PROJECT_DIR)
+    model_file = resolve_path(cfg.actuator_model_file, CONFIG_DIR)  # a dataclass default no file changed
     return dataclasses.replace(cfg, variations=variations, actuator_model_file=model_file)
 
 
-def with_overrides(cfg: BenchConfig, overrides: dict, source: str) -> BenchConfig:
+def with_overrides(cfg: BenchConfig, overrides: dict, source: str, relative_to: str = ".") -> BenchConfig:
     """``cfg`` with a mapping of config overrides applied (checked like a config file; errors name
-    ``source``). The actuator model file, if overridden, resolves like one given in a file."""
+    ``source``). The actuator model file, if overridden, resolves like one given in a file in ``relative_to``."""
     if not isinstance(overrides, dict):
         raise ConfigError(f"{source}: expected a mapping of config overrides")
     if "variations" in overrides:
         raise ConfigError(f"{source}: variations: define variations in a config file, not in overrides")
-    out = build(BenchConfig, overrides, source, base=cfg)
+    out = build(BenchConfig, resolve_file_keys(overrides, relative_to), source, base=cfg)
     _check_consistency(out, source)
-    return dataclasses.replace(out, variations=cfg.variations,
-                               actuator_model_file=resolve_path(out.actuator_model_file, PROJECT_DIR))
+    return dataclasses.replace(out, variations=cfg.variations)
 
 
 def _apply_file(base: BenchConfig, variations: dict, path: str) -> tuple[BenchConfig, dict]:
-    data = read_yaml(path)
+    data = read_config_file(path)
     extra = data.pop("variations", {}) or {}
     if not isinstance(extra, dict):
         raise ConfigError(f"{path}: variations: expected a mapping of name -> overrides")

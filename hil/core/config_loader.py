@@ -7,16 +7,21 @@ names the file and the dotted key. Precedence: dataclass defaults < YAML < CLI f
 from __future__ import annotations
 
 import dataclasses
+import importlib.resources
 import math
 import os
 import typing
 
 import yaml
 
-PROJECT_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-CONFIG_DIR = os.path.join(PROJECT_DIR, "configs")
+# The repository's configs/ is installed as the data package ``hil.configs`` (pyproject.toml: package-dir),
+# so these are the checkout's files in an editable install and the wheel's copies in any other.
+CONFIG_DIR = os.fspath(importlib.resources.files("hil.configs"))
 SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
+BATCH_DIR = os.path.join(CONFIG_DIR, "batch")
 DEFAULT_CONFIG_PATH = os.path.join(CONFIG_DIR, "default.yaml")
+PACKAGE_DATA_ROOT = os.path.dirname(CONFIG_DIR)  # where "configs/..." (a path as the repository writes it) lies
+FILE_KEYS = ("actuator_model_file",)  # top-level config keys that name a file
 
 
 class ConfigError(ValueError):
@@ -118,7 +123,31 @@ def read_yaml(path: str) -> dict:
 
 
 def resolve_path(path: str, relative_to: str) -> str:
+    """A file named in a config file: absolute as given; relative, against ``relative_to`` (that file's
+    directory) where it exists there, else the packaged copy of that repository path (``configs/X`` is the
+    installed ``configs/X``) where that exists, else against ``relative_to`` (so an error names it)."""
     if not path or os.path.isabs(path):
         return path
-    candidate = os.path.join(relative_to, path)
-    return candidate if os.path.exists(candidate) else os.path.join(PROJECT_DIR, path)
+    candidate = os.path.join(os.path.abspath(relative_to), path)
+    packaged = os.path.join(PACKAGE_DATA_ROOT, path)
+    return packaged if not os.path.exists(candidate) and os.path.exists(packaged) else candidate
+
+
+def find_file(path: str) -> str:
+    """A file the user names (``--config``, a batch plan): ``path`` where it exists, else the packaged copy
+    of that repository path (``configs/play-model.yaml``) where that exists, else ``path`` unchanged."""
+    packaged = os.path.join(PACKAGE_DATA_ROOT, path)
+    return packaged if not os.path.exists(path) and not os.path.isabs(path) and os.path.exists(packaged) else path
+
+
+def resolve_file_keys(data: dict, relative_to: str) -> dict:
+    """``data`` (a config mapping) with the files it names (``FILE_KEYS``) resolved by ``resolve_path``."""
+    return {key: resolve_path(value, relative_to) if key in FILE_KEYS and isinstance(value, str) else value
+            for key, value in data.items()}
+
+
+def read_config_file(path: str) -> dict:
+    """A config file's mapping (``path`` found by ``find_file``), the files it names resolved against its
+    own directory, then the package data."""
+    found = find_file(path)
+    return resolve_file_keys(read_yaml(found), os.path.dirname(os.path.abspath(found)))

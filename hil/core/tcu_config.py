@@ -10,7 +10,14 @@ import dataclasses
 import os
 from dataclasses import dataclass, field
 
-from hil.core.config_loader import DEFAULT_CONFIG_PATH, PROJECT_DIR, ConfigError, build, read_yaml, resolve_path
+from hil.core.config_loader import (
+    CONFIG_DIR,
+    DEFAULT_CONFIG_PATH,
+    ConfigError,
+    build,
+    read_config_file,
+    resolve_path,
+)
 from tcu_emulator.controller import SlipControllerParams
 from tcu_emulator.drivetrain_model import DrivetrainCalibration
 from tcu_emulator.node import TcuParams
@@ -79,10 +86,10 @@ def load_tcu_config(path: str | None = None) -> TcuSideConfig:
     cfg = TcuSideConfig()
     for source in [DEFAULT_CONFIG_PATH] + ([path] if path and os.path.abspath(path) != os.path.abspath(
             DEFAULT_CONFIG_PATH) else []):
-        data = {k: v for k, v in read_yaml(source).items() if k not in PLANT_SECTIONS}
+        data = {k: v for k, v in read_config_file(source).items() if k not in PLANT_SECTIONS}
         cfg = build(TcuSideConfig, data, source, base=cfg)
     check_tcu_consistency(cfg, path or DEFAULT_CONFIG_PATH)
-    return dataclasses.replace(cfg, actuator_model_file=resolve_path(cfg.actuator_model_file, PROJECT_DIR))
+    return dataclasses.replace(cfg, actuator_model_file=resolve_path(cfg.actuator_model_file, CONFIG_DIR))
 
 
 def check_tcu_consistency(cfg: TcuSideConfig, source: str, n_gears: int | None = None) -> None:

@@ -1,0 +1,2 @@
+"""Package data, not code: the default configuration, actuator models, scenarios and batch plans, installed
+as ``hil.configs`` (pyproject.toml); found with ``importlib.resources`` (``hil.core.config_loader``)."""
