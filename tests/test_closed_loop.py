@@ -13,10 +13,10 @@ from tcc_can.codec import DEFAULT_DBC_PATH, Codec
 CFG = load_bench_config()
 
 
-def _steady_slip_error(rows, t_from, t_to):
-    a = np.asarray(rows, dtype=float)
-    sel = (a[:, 0] >= t_from) & (a[:, 0] < t_to)
-    return a[sel, 1] - a[sel, 2]
+def _steady_slip_error(signals, t_from, t_to):
+    t = signals["t_s"]
+    sel = (t >= t_from) & (t < t_to)
+    return signals["slip_rpm"][sel] - signals["target_slip_rpm"][sel]
 
 
 def test_lockstep_run_directory_and_can_log(tmp_path):
@@ -47,22 +47,24 @@ def test_lockstep_run_directory_and_can_log(tmp_path):
 
 def test_slip_tracks_each_target_step():
     scenario = load_scenario("slip-steps")
-    rows = run_lockstep(CFG, scenario, None).tcu.rows
+    signals = run_lockstep(CFG, scenario, None).signals
     # last 3 s of each plateau of the default scenario: 80, 40, 120, 60 rpm; RMS and max |error| as the
     # README's closed-loop table prints them (lockstep is deterministic: the tolerance is the printed
     # rounding, half a unit of the last digit; the CAN resolution of SlipSpeed is 0.1 rpm)
     readme = {(5, 8): (0.01, 0.10), (13, 16): (0.11, 0.30), (20, 23): (0.17, 0.60), (27, 30): (0.15, 0.50)}
     for (t_from, t_to), (rms_rpm, max_rpm) in readme.items():
-        err = _steady_slip_error(rows, t_from, t_to)
+        err = _steady_slip_error(signals, t_from, t_to)
         assert np.sqrt(np.mean(err**2)) == pytest.approx(rms_rpm, abs=0.005), (t_from, t_to)
         assert np.max(np.abs(err)) == pytest.approx(max_rpm, abs=0.005), (t_from, t_to)
 
 
 def test_lockstep_is_deterministic():
     scenario = scenario_from_mapping({"name": "short", "duration_s": 2.0}, "<test>")
-    a = run_lockstep(CFG, scenario, None).tcu.rows
-    b = run_lockstep(CFG, scenario, None).tcu.rows
-    assert a == b
+    a = run_lockstep(CFG, scenario, None).signals
+    b = run_lockstep(CFG, scenario, None).signals
+    assert list(a) == list(b) and a["t_s"].size == 200
+    for name in a:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
 
 
 def test_fail_safe_opens_clutch_without_plant_frames():
@@ -83,12 +85,12 @@ def test_estimates_do_not_depend_on_the_bench_truth_frame():
     """The TCU never feeds the bench pressure frame to control or estimation: identical estimates without it."""
     scenario = scenario_from_mapping({"name": "no-truth", "duration_s": 3.0,
                                       "target_slip_rpm": [[0, 60], [1.5, 60], [1.51, 40]]}, "<test>")
-    with_truth = run_lockstep(CFG, scenario, None).tcu.rows
-    without = run_lockstep(CFG, scenario, None, plant_bench_frame=False).tcu.rows
-    a, b = np.asarray(with_truth, dtype=float), np.asarray(without, dtype=float)
-    assert np.isnan(b[:, 4]).all() and np.isfinite(a[5:, 4]).all()  # pressure_true_bar column
-    for col in (1, 3, 5, 6, 7):  # slip, duty, robust, predictor, Luenberger
-        assert np.array_equal(a[:, col], b[:, col])
+    a = run_lockstep(CFG, scenario, None).signals
+    b = run_lockstep(CFG, scenario, None, plant_bench_frame=False).signals
+    assert np.isnan(b["pressure_true_bar"]).all() and np.isfinite(a["pressure_true_bar"][5:]).all()
+    for name in ("slip_rpm", "duty_pct", "pressure_est_bar", "pressure_pred_bar", "pressure_luen_bar",
+                 "pressure_kf_bar"):
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
 
 
 def test_values_clamped_to_the_dbc_range_are_counted_in_the_summary(tmp_path):

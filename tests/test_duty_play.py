@@ -164,9 +164,8 @@ def test_tcu_estimators_get_the_played_input(play_result):
     spy = _SpyEstimator()
     scenario = scenario_from_mapping({"name": "play", "duration_s": 3.0, "gear": 3,
                                       "target_slip_rpm": [[0, 60], [1.5, 60], [1.51, 40]]}, "<test>")
-    rows = np.asarray(run_lockstep(load_bench_config(), scenario, None, model=model,
-                                   observers=(spy, None, None)).tcu.rows, dtype=float)
-    duty = rows[-len(spy.v):, 3]
+    signals = run_lockstep(load_bench_config(), scenario, None, model=model, observers=(spy, None, None)).signals
+    duty = signals["duty_pct"][-len(spy.v):]
     expected = model.nonlinearity_array(play_array(duty, model.hammerstein_play_halfwidth_pct))
     np.testing.assert_allclose(spy.v, expected, rtol=0, atol=1e-9)
     raw = model.nonlinearity_array(duty)

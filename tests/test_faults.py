@@ -9,11 +9,10 @@ from hil.engines.lockstep import run_lockstep
 from tcc_can import e2e
 from tcc_can.codec import Codec
 from tcc_can.enums import TccMode
-from tcu_emulator.node import E2E_STATE_CODES, SIGNAL_COLUMNS
+from tcu_emulator.node import E2E_STATE_CODES
 
 CODEC = Codec.from_dbc()
 CFG = load_bench_config()
-COL = {name: i for i, name in enumerate(SIGNAL_COLUMNS)}
 VALUES = {"SlipSpeed": 10.0, "EngineSpeed": 1000.0, "TurbineSpeed": 990.0}
 
 
@@ -79,55 +78,55 @@ def _run(faults, duration_s=3.0):
                                       "initial_slip_rpm": 80, "target_slip_rpm": [[0, 80]],
                                       "faults": faults}, "<test>")
     result = run_lockstep(CFG, scenario, None)
-    return result.summary, np.asarray(result.tcu.rows, dtype=float)
+    return result.summary, result.signals
 
 
-def _first(rows, mask, after_s):
-    t = rows[:, COL["t_s"]]
+def _first(signals, mask, after_s):
+    t = signals["t_s"]
     return float(t[mask & (t >= after_s)][0])
 
 
 def test_lost_speeds_frame_sends_the_tcu_to_fail_safe_and_back():
-    summary, rows = _run([{"message": "PT_Speeds", "kind": "drop", "from_s": 1.0, "to_s": 1.3}])
-    state = rows[:, COL["e2e_speeds_state"]]
-    mode = rows[:, COL["mode"]]
+    summary, signals = _run([{"message": "PT_Speeds", "kind": "drop", "from_s": 1.0, "to_s": 1.3}])
+    state = signals["e2e_speeds_state"]
+    mode = signals["mode"]
     # the last frame before the gap is published at 0.99 s; 5 cycles without one (1.00 .. 1.04) -> INVALID
-    assert _first(rows, state == E2E_STATE_CODES[e2e.INVALID], 0.5) == pytest.approx(1.04)
-    assert _first(rows, mode == TccMode.OPEN, 0.5) == pytest.approx(1.04)  # fail-safe: clutch open
+    assert _first(signals, state == E2E_STATE_CODES[e2e.INVALID], 0.5) == pytest.approx(1.04)
+    assert _first(signals, mode == TccMode.OPEN, 0.5) == pytest.approx(1.04)  # fail-safe: clutch open
     # frames again from 1.30: one wrong sequence (the counter jumped), then 4 good ones -> VALID at 1.34
-    assert _first(rows, state == E2E_STATE_CODES[e2e.VALID], 1.1) == pytest.approx(1.34)
-    assert _first(rows, mode == TccMode.SLIP_CONTROL, 1.1) == pytest.approx(1.34)
+    assert _first(signals, state == E2E_STATE_CODES[e2e.VALID], 1.1) == pytest.approx(1.34)
+    assert _first(signals, mode == TccMode.SLIP_CONTROL, 1.1) == pytest.approx(1.34)
     assert summary["faults_injected"] == {"PT_Speeds:drop": 30}
     assert summary["e2e"]["failsafe_entries"] == 1
     assert summary["e2e"]["messages"]["PT_Speeds"]["cycles_by_state"]["INVALID"] == 30
     assert summary["e2e"]["messages"]["PT_EngineTorque"]["cycles_by_state"]["INVALID"] == 0
     assert summary["frames"]["rejected_by_reason"] == {"sequence": 1}
     # the observers held their estimate while the inputs were invalid
-    est = rows[:, COL["pressure_est_bar"]]
-    held = (rows[:, COL["t_s"]] >= 1.04) & (rows[:, COL["t_s"]] < 1.34)
+    est = signals["pressure_est_bar"]
+    held = (signals["t_s"] >= 1.04) & (signals["t_s"] < 1.34)
     assert np.ptp(est[held]) == 0.0
     # and the loop recovers: the slip is back near its target a second later
-    late = rows[:, COL["t_s"]] >= 2.5
-    assert np.sqrt(np.mean((rows[late, COL["slip_rpm"]] - 80.0) ** 2)) < 5.0
+    late = signals["t_s"] >= 2.5
+    assert np.sqrt(np.mean((signals["slip_rpm"][late] - 80.0) ** 2)) < 5.0
 
 
 def test_corrupted_torque_frames_are_rejected_and_counted():
-    summary, rows = _run([{"message": "PT_EngineTorque", "kind": "corrupt_crc", "from_s": 2.0, "to_s": 2.2,
+    summary, signals = _run([{"message": "PT_EngineTorque", "kind": "corrupt_crc", "from_s": 2.0, "to_s": 2.2,
                            "every_n": 2}])
     injected = summary["faults_injected"]["PT_EngineTorque:corrupt_crc"]
     assert injected == 10  # of the 20 frames in [2.0, 2.2) s every other: 2.00, 2.02, ... 2.18
     assert summary["frames"]["rejected_by_reason"]["crc"] == injected
-    state = rows[:, COL["e2e_torque_state"]]
-    assert _first(rows, state == E2E_STATE_CODES[e2e.INVALID], 1.5) == pytest.approx(2.02)  # 2 errors in 6
+    state = signals["e2e_torque_state"]
+    assert _first(signals, state == E2E_STATE_CODES[e2e.INVALID], 1.5) == pytest.approx(2.02)  # 2 errors in 6
     assert summary["e2e"]["failsafe_entries"] == 1
 
 
 def test_a_lost_tcu_command_stops_the_plant_applying_old_duty():
     """Faults on what the TCU sends: the plant's command timeout (0.1 s) opens the clutch."""
-    summary, rows = _run([{"message": "TCU_TccCommand", "kind": "drop", "from_s": 1.0, "to_s": 1.5}])
+    summary, signals = _run([{"message": "TCU_TccCommand", "kind": "drop", "from_s": 1.0, "to_s": 1.5}])
     assert summary["faults_injected"] == {"TCU_TccCommand:drop": 50}
-    t = rows[:, COL["t_s"]]
-    slip = rows[:, COL["slip_rpm"]]
+    t = signals["t_s"]
+    slip = signals["slip_rpm"]
     before = slip[(t > 0.8) & (t < 1.0)]
     during = slip[(t > 1.3) & (t < 1.5)]
     assert np.max(np.abs(before - 80.0)) < 5.0

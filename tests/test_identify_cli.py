@@ -70,7 +70,8 @@ def test_identify_over_the_bus_then_the_tcu_runs_with_the_model(tmp_path):
     cfg = dataclasses.replace(load_bench_config(), actuator_model_file=str(out / "model.yaml"))
     scenario = scenario_from_mapping({"name": "with-new-model", "duration_s": 6.0, "gear": 3,
                                       "grade_pct": 2.5, "throttle_pct": 35, "target_slip_rpm": 60}, "<test>")
-    rows = np.asarray(run_lockstep(cfg, scenario, None, model=model).tcu.rows, dtype=float)
-    late = rows[rows[:, 0] >= 4.0]
-    assert np.sqrt(np.mean((late[:, 1] - late[:, 2]) ** 2)) < 3.0  # slip holds 60 rpm
-    assert np.isfinite(late[:, 5]).all()
+    signals = run_lockstep(cfg, scenario, None, model=model).signals
+    late = signals["t_s"] >= 4.0
+    slip_error = signals["slip_rpm"][late] - signals["target_slip_rpm"][late]
+    assert np.sqrt(np.mean(slip_error ** 2)) < 3.0  # slip holds 60 rpm
+    assert np.isfinite(signals["pressure_est_bar"][late]).all()

@@ -6,6 +6,7 @@ import pytest
 from hil.cli import main
 from hil.core.config import load_bench_config
 from hil.core.scenario import scenario_from_mapping
+from hil.core.summary import SUMMARY_KEYS
 from hil.engines.lockstep import run_lockstep
 from hil.engines.replay import run_replay
 from tcc_can.codec import Codec
@@ -36,6 +37,12 @@ def test_replay_of_a_bench_log_reproduces_the_recorded_estimates(recording, tmp_
     assert summary["slip_error_rpm"]["rms"] == pytest.approx(rec["slip_error_rpm"]["rms"], abs=1e-9)
     assert summary["e2e"] == rec["e2e"]
     assert summary["frames"]["rejected"] == 0
+    # one summary builder: the replay's summary has the lockstep run's keys, null where it has no figure
+    assert list(summary) == list(rec) == list(SUMMARY_KEYS)
+    assert summary["plant"] == {"ticks": None, "timing": None} and rec["plant"]["ticks"] == 300
+    assert summary["interrupted"] is False and summary["faults_injected"] == {} and rec["replay"] is None
+    assert summary["diagnosis"]["state"] == rec["diagnosis"]["state"] == "PASSED"
+    assert set(summary["pressure_error_bar"]) == set(rec["pressure_error_bar"])
     assert (tmp_path / "signals.csv").exists() and (tmp_path / "can.blf").exists()
 
 

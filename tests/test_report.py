@@ -37,6 +37,24 @@ def test_report_holds_the_runs_numbers(run_dir):
     assert (run_dir / "report.png").stat().st_size > 10_000
 
 
+def test_a_run_without_files_has_the_figures_of_one_with_them(run_dir):
+    """Figures come from signals.csv when the run writes one, from memory otherwise: the same samples, the same
+    numbers to the file's 6 digits."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    scenario = scenario_from_mapping({"name": "report-me", "duration_s": 3.0, "gear": 3, "throttle_pct": 35,
+                                      "grade_pct": 2.5, "initial_slip_rpm": 80, "target_slip_rpm": [[0, 80]],
+                                      "faults": [{"message": "PT_Speeds", "kind": "corrupt_crc",
+                                                  "from_s": 2.0, "to_s": 2.1}]}, "<test>")
+    memory = run_lockstep(load_bench_config(), scenario, None).summary
+    for name, f in summary["pressure_error_bar"]["estimators"].items():
+        g = memory["pressure_error_bar"]["estimators"][name]
+        assert (g["samples"], g["within_0p1"], g["convergence_s"]) == (f["samples"], f["within_0p1"],
+                                                                      f["convergence_s"]), name
+        assert g["mse_bar2"] == pytest.approx(f["mse_bar2"], rel=1e-5), name
+    assert memory["slip_error_rpm"]["steady_samples"] == summary["slip_error_rpm"]["steady_samples"]
+    assert memory["slip_error_rpm"]["rms"] == pytest.approx(summary["slip_error_rpm"]["rms"], rel=1e-9)
+
+
 def test_bad_run_directories_are_named(tmp_path, capsys):
     assert main(["report", str(tmp_path / "nope")]) == 2
     assert capsys.readouterr().err == f"error: {tmp_path / 'nope'}: no such run directory\n"

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from hil.core.bus import free_loopback_port, socketcan_available
+from hil.core.recorder import read_signals_csv
+from hil.core.summary import SUMMARY_KEYS, pressure_error_summary
 from tcc_can.codec import DEFAULT_DBC_PATH
 
 PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -37,6 +39,9 @@ def test_two_processes_over_python_can_remote(tmp_path):
     assert summary["bus"].startswith("remote:")
     assert 380 <= summary["cycles"] <= 401
     assert summary["frames"]["rejected"] == 0
+    # one summary builder: the lockstep run's keys; the figures are those of its signals.csv
+    assert list(summary) == list(SUMMARY_KEYS) and summary["plant"]["ticks"] > 300
+    assert summary["pressure_error_bar"] == pressure_error_summary(read_signals_csv(str(out / "signals.csv")))
     # the TCU process received the plant's frames: its log decodes with the DBC
     db = cantools.database.load_file(DEFAULT_DBC_PATH)
     frames = list(can.BLFReader(str(out / "can.blf")))

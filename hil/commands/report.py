@@ -2,10 +2,11 @@
 
 From ``summary.json`` and ``signals.csv`` (any run: lockstep, real time, replay): what ran, the task's
 timing, the frames (rejected by reason, lost, clamped), the E2E supervision and injected faults, slip
-tracking, and each estimator's pressure error against the bench truth (RMS, MSE after the first second,
-share within 0.1 bar, convergence), with plots of slip, pressures, duty and E2E states over time. The
-numbers are recomputed from ``signals.csv`` where the summary does not hold them, so a report can be made
-of any run directory, also one copied from another machine.
+tracking, and each estimator's pressure error against the bench truth (MSE, RMS, max, share within 0.1 bar
+over the estimation window of ``hil.core.metrics``, and convergence), with plots of slip, pressures, duty
+and E2E states over time. The estimator figures are recomputed from ``signals.csv`` (every
+``pressure_<name>_bar`` column), so a report can be made of any run directory, also one copied from another
+machine; for a run of this bench they equal its ``summary.json`` → ``pressure_error_bar.estimators``.
 """
 from __future__ import annotations
 
@@ -15,13 +16,12 @@ import os
 
 import numpy as np
 
-from hil.core import recorder
+from hil.core import metrics, recorder
 from hil.core.config_loader import ConfigError
 
 REPORT_FILE = "report.md"
 PLOT_FILE = "report.png"
-ESTIMATORS = (("robust observer", "pressure_est_bar"), ("Luenberger", "pressure_luen_bar"),
-              ("predictor", "pressure_pred_bar"), ("Kalman", "pressure_kf_bar"))
+LABELS = {"est": "robust observer", "luen": "Luenberger", "pred": "predictor", "kf": "Kalman"}  # else the name
 
 
 def _fmt(x, spec: str = ".3f") -> str:
@@ -54,28 +54,11 @@ def load_run(run_dir: str) -> tuple[dict, dict[str, np.ndarray]]:
     return summary, signals
 
 
-def estimator_table(signals: dict[str, np.ndarray], settle_s: float = 1.0, within_bar: float = 0.1) -> list[dict]:
-    """Per estimator column present: RMS / max error, MSE and share within ``within_bar`` after ``settle_s``."""
-    t = signals["t_s"]
-    truth = signals["pressure_true_bar"]
-    valid = signals.get("inputs_valid", np.ones_like(t)) > 0
-    ok = np.isfinite(truth) & valid
-    rows = []
-    if not ok.any():
-        return rows
-    late = ok & (t >= t[ok][0] + settle_s)
-    for label, column in ESTIMATORS:
-        if column not in signals:
-            continue
-        err = signals[column] - truth
-        e_all, e_late = err[ok], err[late]
-        if not np.isfinite(e_late).any():
-            continue
-        rows.append({"estimator": label, "rms_bar": float(np.sqrt(np.nanmean(e_all ** 2))),
-                     "max_abs_bar": float(np.nanmax(np.abs(e_all))),
-                     "mse_after_settle_bar2": float(np.nanmean(e_late ** 2)) if e_late.size else None,
-                     "within_bar_share": float(np.mean(np.abs(e_late) <= within_bar)) if e_late.size else None})
-    return rows
+def estimator_table(signals: dict[str, np.ndarray]) -> list[dict]:
+    """Per estimator the signals hold: its label and figures (``hil.core.metrics``: window, MSE, RMS, max,
+    share within 0.1 bar, convergence)."""
+    return [{"estimator": LABELS.get(name, name), **f.to_dict()}
+            for name, f in metrics.pressure_figures(signals).items()]
 
 
 def render_markdown(run_dir: str, summary: dict, signals: dict[str, np.ndarray]) -> str:
@@ -118,12 +101,18 @@ def render_markdown(run_dir: str, summary: dict, signals: dict[str, np.ndarray])
               ""]
     table = estimator_table(signals)
     lines += ["## Pressure estimates against the bench truth", ""]
-    if table:
-        lines += ["| estimator | RMS bar | max abs bar | MSE bar² (after 1 s) | within 0.1 bar |", "|---|---|---|---|---|"]
+    window = metrics.estimation_window(signals)
+    if table and window.start_s is not None:
+        lines += [f"Window: {window.samples} samples with valid inputs and a finite true pressure, from "
+                  f"{_fmt(metrics.SETTLE_S, '.0f')} s after the estimation start ({_fmt(window.start_s, '.2f')} s); "
+                  f"convergence: |error| <= {metrics.WITHIN_BAR} bar for {metrics.HOLD_S} s, from the start.", "",
+                  "| estimator | RMS bar | max abs bar | MSE bar² | within 0.1 bar | convergence s |",
+                  "|---|---|---|---|---|---|"]
         for r in table:
-            share = r["within_bar_share"]
+            share = r["within_0p1"]
             lines.append(f"| {r['estimator']} | {_fmt(r['rms_bar'], '.4f')} | {_fmt(r['max_abs_bar'], '.3f')} | "
-                         f"{_fmt(r['mse_after_settle_bar2'], '.5f')} | {_fmt(None if share is None else 100 * share, '.0f')} % |")
+                         f"{_fmt(r['mse_bar2'], '.5f')} | {_fmt(None if share is None else 100 * share, '.0f')} % | "
+                         f"{_fmt(r['convergence_s'], '.2f')} |")
         lines.append("")
     else:
         lines += ["No bench truth in this run (no `BENCH_PressureTrue` frames): estimates not scored.", ""]
@@ -153,9 +142,9 @@ def plot_run(signals: dict[str, np.ndarray], path: str, title: str) -> None:
     axes[0].legend(loc="upper right")
     axes[0].set_title(title)
     axes[1].plot(t, signals["pressure_true_bar"], "k", lw=1.5, label="true (bench)")
-    for label, column in ESTIMATORS:
-        if column in signals and np.isfinite(signals[column]).any():
-            axes[1].plot(t, signals[column], lw=0.9, label=label)
+    for name, column in metrics.estimator_columns(signals).items():
+        if np.isfinite(signals[column]).any():
+            axes[1].plot(t, signals[column], lw=0.9, label=LABELS.get(name, name))
     axes[1].set_ylabel("bar")
     axes[1].legend(loc="upper right", fontsize=8)
     axes[2].plot(t, signals["duty_pct"], label="duty")

@@ -1,34 +1,122 @@
-"""The run summary (``summary.json``): what a run did, built from the nodes' statistics."""
+"""The run summary (``summary.json``): one builder for lockstep, real-time (two-process) and replay runs.
+
+Every run gets the same keys, in this order: ``scenario, mode, bus, duration_s, cycles, pressure_error_bar,
+slip_error_rpm, timing, frames, interrupted, e2e, diagnosis, faults_injected, plant, expected_cycles,
+incomplete, replay`` (null where a figure does not exist for the kind of run, e.g. a replay's plant ticks).
+The error figures come from the run's signals through ``hil.core.metrics`` (one estimation window); a run
+with a run directory passes what its ``signals.csv`` holds, so ``hil report`` recomputes the same numbers.
+"""
 from __future__ import annotations
 
-from hil.core import recorder
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hil.core import metrics
+
+HEADLINE_ESTIMATOR = "est"  # pressure_error_bar.{rms, max_abs, samples}: the robust observer
+LEGACY_ESTIMATOR_KEYS = (("pred", "predictor"), ("luen", "luenberger"), ("kf", "kalman"))
+SUMMARY_KEYS = ("scenario", "mode", "bus", "duration_s", "cycles", "pressure_error_bar", "slip_error_rpm", "timing",
+                "frames", "interrupted", "e2e", "diagnosis", "faults_injected", "plant", "expected_cycles",
+                "incomplete", "replay")
 
 
 def injected_faults(*nodes) -> dict:
     """``{"MESSAGE:kind": frames}`` the nodes' fault injectors affected (empty without faults)."""
+    return merge_counts(*(node.fault_injector.injected for node in nodes
+                          if getattr(node, "fault_injector", None) is not None))
+
+
+def merge_counts(*counts: dict) -> dict:
+    """Sum of ``{key: count}`` mappings, keys sorted."""
     total: dict = {}
-    for node in nodes:
-        injector = getattr(node, "fault_injector", None)
-        if injector is not None:
-            for key, n in injector.injected.items():
-                total[key] = total.get(key, 0) + n
+    for part in counts:
+        for key, n in part.items():
+            total[key] = total.get(key, 0) + n
     return dict(sorted(total.items()))
 
 
-def run_summary(scenario, mode: str, bus: str, duration_s: float, tcu, scheduler_stats: dict, tx: int,
-             receive_stats: list, extra: dict | None = None, saturated: int = 0) -> dict:
-    errors = recorder.error_statistics(tcu.rows)
+# -- error figures -------------------------------------------------------------------------------------
+def pressure_error_summary(signals: dict[str, np.ndarray]) -> dict:
+    """``pressure_error_bar``: the robust observer's ``rms``, ``max_abs``, ``samples`` (bar; over the
+    estimation window), the same for ``predictor`` / ``luenberger`` / ``kalman``, the window, and every
+    estimator's figures under ``estimators.<name>`` (``hil.core.metrics``)."""
+    window = metrics.estimation_window(signals)
+    figures = metrics.pressure_figures(signals)
+
+    def brief(name: str) -> dict:
+        f = figures.get(name)
+        return {"rms": f.rms_bar if f else None, "max_abs": f.max_abs_bar if f else None}
+
+    return {**brief(HEADLINE_ESTIMATOR), "samples": window.samples,
+            **{key: brief(name) for name, key in LEGACY_ESTIMATOR_KEYS},
+            "estimation_start_s": window.start_s, "settle_s": metrics.SETTLE_S,
+            "estimators": {name: f.to_dict() for name, f in figures.items()}}
+
+
+def slip_error_summary(signals: dict[str, np.ndarray]) -> dict:
+    """``slip_error_rpm``: slip tracking error (rpm) in slip control (``hil.core.metrics.slip_figures``)."""
+    s = metrics.slip_figures(signals)
+    return {"rms": s.rms, "max_abs": s.max_abs, "mean": s.mean, "from_s": metrics.SLIP_SETTLE_S,
+            "samples": s.samples, "steady_rms": s.steady_rms, "steady_max_abs": s.steady_max_abs,
+            "steady_after_step_s": metrics.STEADY_AFTER_STEP_S, "steady_samples": s.steady_samples}
+
+
+def error_summary(signals: dict[str, np.ndarray]) -> dict:
+    """``{"pressure_error_bar": ..., "slip_error_rpm": ...}`` of a run's signals."""
+    return {"pressure_error_bar": pressure_error_summary(signals), "slip_error_rpm": slip_error_summary(signals)}
+
+
+# -- the summary ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PlantFacts:
+    """The plant node's part: ``ticks`` (10 ms node periods it ran), ``timing`` (its own scheduler, real
+    time only). None where the run has no plant of its own (replay) or no separate clock (lockstep)."""
+
+    ticks: int | None = None
+    timing: dict | None = None
+
+
+@dataclass(frozen=True)
+class RunFacts:
+    """What a run engine knows of its run, beside the signals."""
+
+    scenario: str
+    mode: str  # lockstep | realtime | replay
+    bus: str
+    duration_s: float
+    timing: dict  # the TCU task: period_us{p50, p99, max}, deadline_misses, clock
+    frames: dict  # recorder.frame_statistics(...)
+    e2e: dict | None = None  # TcuNode.e2e_summary()
+    diagnosis: dict | None = None  # the actuator monitor's summary (None: no monitor)
+    faults_injected: dict = field(default_factory=dict)
+    interrupted: bool = False
+    expected_cycles: int | None = None
+    incomplete: bool = False  # the TCU stopped early (real time)
+    plant: PlantFacts = PlantFacts()
+    replay: dict | None = None  # replay runs: log, log_frames, input_frames_played, vs_log
+
+
+def build_summary(facts: RunFacts, signals: dict[str, np.ndarray]) -> dict:
+    """``summary.json`` of a run: ``facts`` plus the error figures of ``signals`` (keys: ``SUMMARY_KEYS``)."""
+    errors = error_summary(signals)
     summary = {
-        "scenario": scenario.name,
-        "mode": mode,
-        "bus": bus,
-        "duration_s": duration_s,
-        "cycles": len(tcu.rows),
+        "scenario": facts.scenario,
+        "mode": facts.mode,
+        "bus": facts.bus,
+        "duration_s": facts.duration_s,
+        "cycles": int(signals["t_s"].size),
         "pressure_error_bar": errors["pressure_error_bar"],
         "slip_error_rpm": errors["slip_error_rpm"],
-        "timing": scheduler_stats,
-        "frames": recorder.frame_statistics(tx, receive_stats, saturated),
+        "timing": facts.timing,
+        "frames": facts.frames,
+        "interrupted": facts.interrupted,
+        "e2e": facts.e2e,
+        "diagnosis": facts.diagnosis,
+        "faults_injected": dict(facts.faults_injected),
+        "plant": {"ticks": facts.plant.ticks, "timing": facts.plant.timing},
+        "expected_cycles": facts.expected_cycles,
+        "incomplete": facts.incomplete,
+        "replay": facts.replay,
     }
-    if extra:
-        summary.update(extra)
     return summary

@@ -7,16 +7,20 @@ next 10 ms. Deterministic and as fast as the CPU allows.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import os
 import uuid
+
+import numpy as np
 
 from hil.core import recorder
 from hil.core.bus import open_bus
 from hil.core.config import BenchConfig, BusConfig
 from hil.core.plant_assembly import build_plant_node
-from hil.core.summary import injected_faults, run_summary
+from hil.core.summary import PlantFacts, RunFacts, build_summary, injected_faults
 from hil.core.tcu_assembly import build_tcu_node
 from tcc_can.codec import Codec
+from tcu_emulator.node import SIGNAL_COLUMNS
 from tcu_emulator.scheduler import PeriodicScheduler, SimClock, period_statistics_us
 
 
@@ -25,6 +29,12 @@ class LockstepResult:
         self.summary = summary
         self.tcu = tcu
         self.plant_node = plant_node
+
+    @functools.cached_property
+    def signals(self) -> dict[str, np.ndarray]:
+        """The run's signals by ``signals.csv`` column name, one value per TCU cycle."""
+        rows = np.asarray(self.tcu.rows, dtype=float).reshape(-1, len(SIGNAL_COLUMNS))
+        return {name: rows[:, i] for i, name in enumerate(SIGNAL_COLUMNS)}
 
 
 def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec | None = None,
@@ -72,15 +82,24 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
     timing = {"period_us": period_statistics_us(scheduler.periods_us), "deadline_misses": scheduler.deadline_misses,
               "clock": "simulated"}
     duration_s = round(len(tcu.rows) * period, 6) if interrupted else scenario.duration_s
-    summary = run_summary(scenario, "lockstep", f"virtual:{channel}", duration_s, tcu, timing,
-                       tcu.tx_frames + plant_node.tx_frames, [tcu.receiver.stats, plant_node.receiver.stats],
-                       {"interrupted": interrupted, "e2e": tcu.e2e_summary(),
-                        "diagnosis": tcu.monitor.summary() if tcu.monitor is not None else None,
-                        "faults_injected": injected_faults(plant_node, tcu)},
-                       saturated=tcu.saturated_signals + plant_node.saturated_signals)
+    result = LockstepResult({}, tcu, plant_node)
     if out_dir and write_files:
-        recorder.write_signals_csv(os.path.join(out_dir, "signals.csv"), tcu.rows)
-        recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
+        signals_path = os.path.join(out_dir, "signals.csv")
+        recorder.write_signals_csv(signals_path, tcu.rows)
+        signals = recorder.read_signals_csv(signals_path)  # the figures are the file's, as hil report's
+    else:
+        signals = result.signals
+    facts = RunFacts(scenario=scenario.name, mode="lockstep", bus=f"virtual:{channel}", duration_s=duration_s,
+                     timing=timing,
+                     frames=recorder.frame_statistics(tcu.tx_frames + plant_node.tx_frames,
+                                                      [tcu.receiver.stats, plant_node.receiver.stats],
+                                                      tcu.saturated_signals + plant_node.saturated_signals),
+                     e2e=tcu.e2e_summary(), diagnosis=tcu.monitor.summary() if tcu.monitor is not None else None,
+                     faults_injected=injected_faults(plant_node, tcu), interrupted=interrupted,
+                     expected_cycles=n_cycles, plant=PlantFacts(ticks=int(round(plant_node.plant.t_s / period))))
+    result.summary = build_summary(facts, signals)
+    if out_dir and write_files:
+        recorder.write_json(os.path.join(out_dir, "summary.json"), result.summary)
     if interrupted:
         raise KeyboardInterrupt
-    return LockstepResult(summary, tcu, plant_node)
+    return result

@@ -9,7 +9,7 @@ import can
 
 from hil.core import recorder
 from hil.core.bus import open_bus
-from hil.core.summary import injected_faults
+from hil.core.summary import error_summary, injected_faults
 from hil.core.tcu_assembly import build_tcu_node
 from hil.core.tcu_config import BusConfig, TcuSideConfig
 from hil.engines.stop import StopRequest
@@ -68,7 +68,9 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
                           "rejected_by_reason": dict(stats.rejected_by_reason)},
               "timing": {"period_us": period_statistics_us(scheduler.periods_us),
                          "deadline_misses": scheduler.deadline_misses, "clock": "monotonic"},
-              "errors": recorder.error_statistics(node.rows), "failure": failure}
+              # the figures of what signals.csv holds (hil run's summary.json recomputes the same from it)
+              "errors": error_summary(recorder.read_signals_csv(os.path.join(out_dir, "signals.csv"))),
+              "failure": failure}
     recorder.write_json(os.path.join(out_dir, TCU_RESULT_FILE), result)
     if failure:
         raise RuntimeError(f"{failure} (signals.csv and can.blf in {out_dir} hold what was recorded)")

@@ -19,7 +19,7 @@ import can
 from hil.core import recorder
 from hil.core.config_loader import ConfigError
 from hil.core.scenario import Scenario
-from hil.core.summary import run_summary
+from hil.core.summary import RunFacts, build_summary
 from hil.core.tcu_assembly import build_tcu_node
 from tcc_can.codec import Codec
 from tcu_emulator.scheduler import period_statistics_us
@@ -119,21 +119,24 @@ def run_replay(cfg, log_path: str, out_dir: str, channel: str | None = None) -> 
         writer.stop()
         player.shutdown()
         node_bus.shutdown()
+    signals_path = os.path.join(out_dir, "signals.csv")
+    recorder.write_signals_csv(signals_path, node.rows)
+    signals = recorder.read_signals_csv(signals_path)  # the figures are the file's, as hil report's
     vs_log = {"cycles_compared": sum(1 for r in recorded if r is not None)}
     for column, signal in VS_LOG:
-        col = recorder.SIGNAL_COLUMNS.index(column)
-        diffs = [abs(row[col] - rec[signal]) for row, rec in zip(node.rows, recorded)
-                 if rec is not None and math.isfinite(row[col])]
-        vs_log[f"{column[:-4]}_max_abs_diff_bar"] = max(diffs) if diffs else None
+        diffs = [abs(value - rec[signal]) for value, rec in zip(signals[column], recorded)
+                 if rec is not None and math.isfinite(value)]
+        vs_log[f"{column[:-4]}_max_abs_diff_bar"] = float(max(diffs)) if diffs else None
     periods = [(b[0] - a[0]) * 1e6 for a, b in zip(cycles, cycles[1:])]
     timing = {"period_us": period_statistics_us(periods), "deadline_misses": 0, "clock": "recorded"}
-    summary = run_summary(scenario, "replay", f"log:{os.path.abspath(log_path)}",
-                          round(cycles[-1][0] - t0 + cfg.tcu.cycle_s, 6), node, timing, node.tx_frames,
-                          [node.receiver.stats],
-                          {"e2e": node.e2e_summary(),
-                           "replay": {"log": os.path.abspath(log_path), "log_frames": len(frames),
-                                      "input_frames_played": i, "vs_log": vs_log}},
-                          saturated=node.saturated_signals)
-    recorder.write_signals_csv(os.path.join(out_dir, "signals.csv"), node.rows)
+    facts = RunFacts(scenario=scenario.name, mode="replay", bus=f"log:{os.path.abspath(log_path)}",
+                     duration_s=round(cycles[-1][0] - t0 + cfg.tcu.cycle_s, 6), timing=timing,
+                     frames=recorder.frame_statistics(node.tx_frames, [node.receiver.stats], node.saturated_signals),
+                     e2e=node.e2e_summary(), diagnosis=node.monitor.summary() if node.monitor is not None else None,
+                     faults_injected={},  # a replay injects none: the log holds the recorded run's as they were
+                     expected_cycles=len(cycles),
+                     replay={"log": os.path.abspath(log_path), "log_frames": len(frames),
+                             "input_frames_played": i, "vs_log": vs_log})
+    summary = build_summary(facts, signals)
     recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
     return summary

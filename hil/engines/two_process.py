@@ -12,6 +12,7 @@ from hil.core import recorder
 from hil.core.bus import bus_label
 from hil.core.config import BenchConfig, BusConfig
 from hil.core.observer_setup import design_all_gears, write_designs
+from hil.core.summary import PlantFacts, RunFacts, build_summary, merge_counts
 from hil.core.tcu_assembly import load_tcu_actuator_model
 from hil.engines.realtime_plant import PLANT_READY_FILE, PLANT_RESULT_FILE
 from hil.engines.realtime_tcu import TCU_RESULT_FILE
@@ -101,38 +102,20 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
     if os.path.exists(plant_path):
         with open(plant_path, encoding="utf-8") as fh:
             plant_result = json.load(fh)
-    rows = recorder.read_signals_csv(os.path.join(out_dir, "signals.csv"))
-    by_reason: dict[str, int] = {}
-    for part in (tcu_result["receive"], plant_result.get("receive", {})):
-        for reason, n in part.get("rejected_by_reason", {}).items():
-            by_reason[reason] = by_reason.get(reason, 0) + n
-    rx = tcu_result["receive"]["accepted"] + plant_result.get("receive", {}).get("accepted", 0) + sum(
-        by_reason.values())
-    summary = {
-        "scenario": scenario.name,
-        "mode": "realtime",
-        "bus": bus_label(bus_cfg),
-        "duration_s": duration_s,
-        "cycles": int(rows["t_s"].size),
-        "pressure_error_bar": tcu_result["errors"]["pressure_error_bar"],
-        "slip_error_rpm": tcu_result["errors"]["slip_error_rpm"],
-        "timing": tcu_result["timing"],
-        "frames": {"tx": tcu_result["tx"] + plant_result.get("tx", 0), "rx": rx,
-                   "rejected": sum(by_reason.values()), "rejected_by_reason": by_reason,
-                   "lost": tcu_result["receive"]["lost"] + plant_result.get("receive", {}).get("lost", 0),
-                   "saturated": tcu_result.get("saturated", 0) + plant_result.get("saturated", 0)},
-        "e2e": tcu_result.get("e2e"),
-        "diagnosis": tcu_result.get("diagnosis"),
-        "faults_injected": {k: tcu_result.get("faults_injected", {}).get(k, 0)
-                            + plant_result.get("faults_injected", {}).get(k, 0)
-                            for k in sorted({**tcu_result.get("faults_injected", {}),
-                                             **plant_result.get("faults_injected", {})})},
-        "plant": {"ticks": plant_result.get("ticks"), "timing": plant_result.get("timing")},
-        "interrupted": interrupted,
-        "expected_cycles": expected_cycles,
+    signals = recorder.read_signals_csv(os.path.join(out_dir, "signals.csv"))
+    cycles = int(signals["t_s"].size)
+    facts = RunFacts(
+        scenario=scenario.name, mode="realtime", bus=bus_label(bus_cfg), duration_s=duration_s,
+        timing=tcu_result["timing"],
+        frames=recorder.frame_statistics(tcu_result["tx"] + plant_result.get("tx", 0),
+                                         [tcu_result["receive"], plant_result.get("receive", {})],
+                                         tcu_result.get("saturated", 0) + plant_result.get("saturated", 0)),
+        e2e=tcu_result.get("e2e"), diagnosis=tcu_result.get("diagnosis"),
+        faults_injected=merge_counts(tcu_result.get("faults_injected", {}), plant_result.get("faults_injected", {})),
+        interrupted=interrupted, expected_cycles=expected_cycles,
         # cycles skipped after a stall are deadline misses, not a stopped TCU
-        "incomplete": (not interrupted) and (int(rows["t_s"].size) + int(tcu_result["timing"]["deadline_misses"])
-                                             < expected_cycles - 1),
-    }
+        incomplete=(not interrupted) and (cycles + int(tcu_result["timing"]["deadline_misses"]) < expected_cycles - 1),
+        plant=PlantFacts(ticks=plant_result.get("ticks"), timing=plant_result.get("timing")))
+    summary = build_summary(facts, signals)
     recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
     return summary
