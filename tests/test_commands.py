@@ -1,4 +1,5 @@
 """The analysis commands end to end: design-observer, plant-check, study (their files and exit codes)."""
+import csv
 import json
 
 import numpy as np
@@ -34,18 +35,72 @@ def test_plant_check_writes_actuator_json(tmp_path, capsys):
     assert "slope breaks" in capsys.readouterr().out
 
 
-def test_study_paper_writes_study_json_and_reports_missed_targets(tmp_path):
-    code = main(["study", "paper", "--out", str(tmp_path), "--scenarios", "initial-error"])
-    study = json.loads((tmp_path / "study.json").read_text())
+@pytest.fixture(scope="module")
+def initial_error_study(tmp_path_factory):
+    """``hil study paper --scenarios initial-error --out DIR`` then ``hil report DIR/initial-error``."""
+    out = tmp_path_factory.mktemp("study")
+    code = main(["study", "paper", "--out", str(out), "--scenarios", "initial-error"])
+    assert main(["report", str(out / "initial-error")]) == 0
+    return code, out
+
+
+def _window_errors(signals_csv) -> dict:
+    """The estimation window computed here from signals.csv, apart from hil.core.metrics: inputs valid and a
+    true pressure, from 1 s after the first such sample; the error per estimator column."""
+    with open(signals_csv, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    col = {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in rows[0]}
+    scored = (col["inputs_valid"] > 0) & np.isfinite(col["pressure_true_bar"])
+    start = col["t_s"][scored][0]
+    window = scored & (col["t_s"] >= start + 1.0 - 1e-6)
+    return {name: (col[f"pressure_{name}_bar"] - col["pressure_true_bar"])[window]
+            for name in ("est", "luen", "pred", "kf")}
+
+
+def test_study_paper_figures_are_the_window_of_signals_csv(initial_error_study):
+    code, out = initial_error_study
+    study = json.loads((out / "study.json").read_text())
     m = study["scenarios"]["initial-error"]
-    for key in ("mse_observer", "mse_luenberger", "mse_predictor", "ratio_observer_predictor",
-                "frac_within_0p1_bar", "convergence_s"):
-        assert key in m
-    assert m["ratio_observer_predictor"] == pytest.approx(m["mse_observer"] / m["mse_predictor"])
-    assert 0.0 <= m["frac_within_0p1_bar"] <= 1.0
-    # exit code follows the acceptance checks: 0 only if every one passed
-    assert code == (0 if all(study["acceptance"].values()) else 1)
-    assert (tmp_path / "initial-error" / "summary.json").exists()
+    err = _window_errors(out / "initial-error" / "signals.csv")
+    mse = {name: float(np.mean(e ** 2)) for name, e in err.items()}
+    assert m["samples"] == err["est"].size == 1897  # 20 s from 0.03 s: 2000 - 3 - 100 cycles
+    for key, name in (("mse_observer", "est"), ("mse_luenberger", "luen"), ("mse_predictor", "pred"),
+                      ("mse_kalman", "kf")):
+        assert m[key] == pytest.approx(mse[name], rel=1e-9), key
+    assert m["ratio_observer_predictor"] == pytest.approx(mse["est"] / mse["pred"], rel=1e-9)
+    assert m["frac_within_0p1_bar"] == pytest.approx(float(np.mean(np.abs(err["est"]) <= 0.1)))
+    for name in err:
+        f = m["estimators"][name]
+        assert f["rms_bar"] == pytest.approx(np.sqrt(mse[name]), rel=1e-9)
+        assert f["ratio_to_reference"] == pytest.approx(mse[name] / mse["pred"], rel=1e-9)
+    assert study["reference_predictor"]["estimator"] == "pred"
+    # the README's study table, initial-error row, to its printed digits (lockstep is deterministic)
+    readme = {"mse_observer": (0.0165, 5e-5), "mse_luenberger": (0.0111, 5e-5), "mse_predictor": (0.0170, 5e-5),
+              "mse_kalman": (0.0165, 5e-5), "ratio_observer_predictor": (0.97, 5e-3),
+              "frac_within_0p1_bar": (0.42, 5e-3), "convergence_s": (0.13, 5e-3),
+              "slip_rms_rpm": (7.1, 0.05), "slip_rms_rpm_cascade": (6.2, 0.05)}
+    for key, (value, tol) in readme.items():
+        assert m[key] == pytest.approx(value, abs=tol), key
+    # initial-error alone has one acceptance check, the convergence within 0.3 s, met: exit 0
+    assert study["acceptance"] == {"initial_error_converges_within_0p3_s": True} and code == 0
+
+
+def test_summary_study_and_report_give_the_same_estimator_figures(initial_error_study):
+    _, out = initial_error_study
+    study = json.loads((out / "study.json").read_text())["scenarios"]["initial-error"]
+    pe = json.loads((out / "initial-error" / "summary.json").read_text())["pressure_error_bar"]
+    report = (out / "initial-error" / "report.md").read_text()
+    labels = {"est": "robust observer", "luen": "Luenberger", "pred": "predictor", "kf": "Kalman"}
+    assert set(pe["estimators"]) == set(study["estimators"]) == set(labels)
+    for name, label in labels.items():
+        s, f = pe["estimators"][name], study["estimators"][name]
+        for key in ("mse_bar2", "rms_bar", "within_0p1", "max_abs_bar", "convergence_s", "samples"):
+            assert s[key] == f[key], (name, key)
+        line = (f"| {label} | {s['rms_bar']:.4f} | {s['max_abs_bar']:.3f} | {s['mse_bar2']:.5f} | "
+                f"{100 * s['within_0p1']:.0f} % | {s['convergence_s']:.2f} |")
+        assert line in report, line
+    assert pe["rms"] == pe["estimators"]["est"]["rms_bar"] and pe["samples"] == study["samples"]
+    assert pe["predictor"]["rms"] == pe["estimators"]["pred"]["rms_bar"]
 
 
 def test_hil_tcu_process_imports_neither_scipy_nor_the_plant(tmp_path):

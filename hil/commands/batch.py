@@ -11,8 +11,9 @@ A plan names scenarios and, optionally, grid axes; every combination is one run:
     duration_s: 10                                # optional, for every run
     keep_runs: true                               # optional: each run's directory under DIR/runs/
 
-Per run, ``batch.json`` holds its key figures (the estimators' MSE after the first second and within-0.1-bar
-share, slip error, frames, E2E fail-safe entries, diagnosis) and the scenario's ``checks:`` results;
+Per run, ``batch.json`` holds its key figures (the estimators' MSE and within-0.1-bar share over the
+estimation window of ``hil.core.metrics``, the same as the run's summary.json; every estimator's figures
+under ``estimators``; slip error, frames, E2E fail-safe entries, diagnosis) and the scenario's ``checks:`` results;
 ``batch.csv`` is the same as one row per run, for a spreadsheet or pandas. Runs are deterministic
 (lockstep), so a batch gives the same numbers on every machine and with any ``--jobs``. Exit 1 if any
 run fails a check, 2 on a bad plan (all of it is checked before the first run).
@@ -96,15 +97,15 @@ def run_job(args: tuple) -> dict:
 
     config_path, plan_path, job, run_dir = args
     cfg, scenario = _prepare(config_path, plan_path, job)
-    result = run_lockstep(cfg, scenario, run_dir)
-    summary = result.summary
-    metrics = estimator_metrics(result.tcu.rows, cfg.tcu.cycle_s)
+    summary = run_lockstep(cfg, scenario, run_dir).summary
+    metrics = estimator_metrics(summary)
     outcomes = bench_checks(summary, scenario) + [(c.describe(), evaluate(c, summary)) for c in scenario.checks]
     diagnosis = summary.get("diagnosis") or {}
     return {**{k: job[k] for k in ("run", "scenario", "variations", "config")},
             "metrics": {k: metrics[k] for k in ("mse_observer", "mse_luenberger", "mse_predictor", "mse_kalman",
                                                 "ratio_observer_predictor", "frac_within_0p1_bar",
                                                 "convergence_s", "diverged")},
+            "estimators": metrics["estimators"],
             "slip_rms_rpm": summary["slip_error_rpm"].get("rms"),
             "slip_steady_rms_rpm": summary["slip_error_rpm"].get("steady_rms"),
             "frames_rejected": summary["frames"]["rejected"],

@@ -7,7 +7,8 @@ the monitor or not. ``DIR/diagnosis.json``: per run ``confirmed``, ``confirmed_a
 |w| to the uncertainty bound; > 1 needed) and the pure predictor's RMS error (how large the fault is in
 bar), and the totals ``false_alarms``, ``detected``, ``fault_runs``. Exit 1 if any healthy run raised a
 fault (a false alarm is a failed check); a missed fault is reported, not a failure: the monitor detects
-only what exceeds the design's uncertainty (tcu_emulator.diagnosis).
+only what exceeds the design's uncertainty (tcu_emulator.diagnosis). The predictor's RMS error is the run
+summary's (``pressure_error_bar.estimators.pred.rms_bar``: the estimation window of ``hil.core.metrics``).
 """
 from __future__ import annotations
 
@@ -15,13 +16,10 @@ import dataclasses
 import math
 import os
 
-import numpy as np
-
 from hil.core import recorder
 from hil.core.config import load_bench_config
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
-from hil.studies.paper import COL
 
 HEALTHY_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "passenger-load", "initial-error",
                      "slip-steps")
@@ -33,12 +31,10 @@ FAULT_VARIATIONS = ("actuator_leak", "actuator_leak_severe", "actuator_sticky", 
 def _run(cfg, scenario, out_dir: str | None) -> dict:
     result = run_lockstep(cfg, scenario, out_dir)
     diag = result.summary["diagnosis"] or {}
-    rows = np.asarray(result.tcu.rows, dtype=float)
-    truth, pred = rows[:, COL["pressure_true_bar"]], rows[:, COL["pressure_pred_bar"]]
-    ok = np.isfinite(truth) & (rows[:, COL["t_s"]] >= 1.0)
+    predictor = result.summary["pressure_error_bar"]["estimators"].get("pred") or {}
     return {"confirmed": diag.get("state") == "CONFIRMED", "confirmed_at_s": diag.get("confirmed_at_s"),
             "first_pending_s": diag.get("first_pending_s"), "max_ratio": diag.get("max_ratio"),
-            "predictor_rms_bar": float(np.sqrt(np.mean((pred[ok] - truth[ok]) ** 2))) if ok.any() else None}
+            "predictor_rms_bar": predictor.get("rms_bar")}
 
 
 def run_diagnosis(args) -> int:

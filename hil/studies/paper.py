@@ -1,74 +1,62 @@
 """``hil study paper`` and ``hil study montecarlo``: the paper's HIL study (Sec. 5) reproduced in lockstep.
 
-Per scenario the estimators' errors against the bench truth: MSE of the robust observer, the Luenberger
-observer (eta = 0) and the pure predictor over the samples after the first second, their ratio, the
-fraction of samples within 0.1 bar, and the convergence time (first time after which the robust
-observer's |error| stays <= 0.1 bar for 0.5 s). Each scenario also runs with the cascade slip controller
-(inner loop on the estimated pressure) to compare slip tracking (``slip_rms_rpm`` vs ``slip_rms_rpm_cascade``).
+Per scenario the estimators' errors against the bench truth, over the estimation window of
+``hil.core.metrics`` (valid inputs and a finite true pressure, from 1 s after the estimation starts): MSE of
+the robust observer, the Luenberger observer (eta = 0), the pure predictor and the Kalman filter, their
+ratio to the predictor's, the share of samples within 0.1 bar, and the convergence time (first time after
+which the robust observer's |error| stays <= 0.1 bar for 0.5 s); ``estimators.<name>`` holds every
+estimator's figures. They are the figures of the scenario's ``summary.json`` (``pressure_error_bar.
+estimators``), which ``hil report`` recomputes from ``signals.csv``. Each scenario also runs with the
+cascade slip controller (inner loop on the estimated pressure) to compare slip tracking
+(``slip_rms_rpm`` vs ``slip_rms_rpm_cascade``: ``summary.json`` → ``slip_error_rpm.rms``).
 """
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 
 import numpy as np
 
-from hil.core import recorder
+from hil.core import metrics, recorder
 from hil.core.config import load_bench_config
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
-from tcu_emulator.node import SIGNAL_COLUMNS
 
 PAPER_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "passenger-load", "initial-error")
-SETTLE_S = 1.0
-WITHIN_BAR = 0.1
-HOLD_S = 0.5
-COL = {name: i for i, name in enumerate(SIGNAL_COLUMNS)}
+SETTLE_S = metrics.SETTLE_S
+REFERENCE_ESTIMATOR = "pred"  # the pure predictor: every ratio_to_reference is against its MSE
+# study.json's per-scenario keys of the first estimators (kept as they were): name -> key suffix
+STUDY_NAMES = (("est", "observer"), ("luen", "luenberger"), ("pred", "predictor"), ("kf", "kalman"))
 
 
-def estimator_metrics(rows: list[tuple], cycle_s: float = 0.01) -> dict:
-    """Metrics of one run from its signal rows (see module doc)."""
-    a = np.asarray(rows, dtype=float)
-    t = a[:, COL["t_s"]]
-    truth = a[:, COL["pressure_true_bar"]]
-    ok = np.isfinite(truth) & (a[:, COL["inputs_valid"]] > 0)
-    t_start = float(t[ok][0]) if ok.any() else float(t[0])
-    late = ok & (t >= t_start + SETTLE_S)
-    err = {k: a[:, COL[c]] - truth for k, c in (("observer", "pressure_est_bar"), ("luenberger", "pressure_luen_bar"),
-                                                 ("predictor", "pressure_pred_bar"), ("kalman", "pressure_kf_bar"))}
-    mse = {k: float(np.mean(e[late] ** 2)) for k, e in err.items()}
-    within = np.abs(err["observer"][ok]) <= WITHIN_BAR
-    hold = int(round(HOLD_S / cycle_s))
-    convergence = None
-    for i in range(len(within) - hold + 1):
-        if within[i:i + hold].all():
-            convergence = round(float(t[ok][i] - t_start), 3)
-            break
-    finite = all(np.isfinite(e[ok]).all() for k, e in err.items() if k != "kalman")
-    return {
-        "mse_observer": mse["observer"],
-        "mse_luenberger": mse["luenberger"],
-        "mse_kalman": mse["kalman"],
-        "mse_predictor": mse["predictor"],
-        "ratio_observer_predictor": mse["observer"] / mse["predictor"] if mse["predictor"] > 0 else None,
-        "ratio_luenberger_predictor": mse["luenberger"] / mse["predictor"] if mse["predictor"] > 0 else None,
-        "frac_within_0p1_bar": float(np.mean(np.abs(err["observer"][late]) <= WITHIN_BAR)),
-        "frac_within_0p1_bar_luenberger": float(np.mean(np.abs(err["luenberger"][late]) <= WITHIN_BAR)),
-        "frac_within_0p1_bar_predictor": float(np.mean(np.abs(err["predictor"][late]) <= WITHIN_BAR)),
-        "max_abs_observer_bar": float(np.max(np.abs(err["observer"][late]))),
-        "convergence_s": convergence,
-        "diverged": (not finite) or float(np.max(np.abs(err["observer"][ok]))) > 10.0,
-        "samples": int(late.sum()),
-    }
+def estimator_metrics(summary: dict) -> dict:
+    """A run's study figures from its summary (``pressure_error_bar.estimators``, see ``hil.core.metrics``)."""
+    figures = summary["pressure_error_bar"]["estimators"]
 
+    def fig(name: str, key: str):
+        return (figures.get(name) or {}).get(key)
 
-def _slip_rms(rows) -> float:
-    a = np.asarray(rows, dtype=float)
-    sel = a[:, COL["t_s"]] >= SETTLE_S + 1.0
-    e = a[sel, COL["slip_rpm"]] - a[sel, COL["target_slip_rpm"]]
-    return float(np.sqrt(np.mean(e * e)))
+    reference_mse = fig(REFERENCE_ESTIMATOR, "mse_bar2")
+    estimators = {name: {"mse_bar2": f["mse_bar2"], "rms_bar": f["rms_bar"], "within_0p1": f["within_0p1"],
+                         "ratio_to_reference": metrics.ratio(f["mse_bar2"], reference_mse),
+                         "max_abs_bar": f["max_abs_bar"], "convergence_s": f["convergence_s"],
+                         "samples": f["samples"], "diverged": f["diverged"]}
+                  for name, f in figures.items()}
+    out = {f"mse_{key}": fig(name, "mse_bar2") for name, key in STUDY_NAMES}
+    out.update({
+        "ratio_observer_predictor": metrics.ratio(fig("est", "mse_bar2"), reference_mse),
+        "ratio_luenberger_predictor": metrics.ratio(fig("luen", "mse_bar2"), reference_mse),
+        "frac_within_0p1_bar": fig("est", "within_0p1"),
+        "frac_within_0p1_bar_luenberger": fig("luen", "within_0p1"),
+        "frac_within_0p1_bar_predictor": fig("pred", "within_0p1"),
+        "max_abs_observer_bar": fig("est", "max_abs_bar"),
+        "convergence_s": fig("est", "convergence_s"),
+        "diverged": any(f["diverged"] for f in figures.values()),
+        "samples": summary["pressure_error_bar"]["samples"],
+        "estimators": estimators,
+    })
+    return out
 
 
 def run_paper(args) -> int:
@@ -77,17 +65,21 @@ def run_paper(args) -> int:
     results, traces = {}, {}
     for name in args.scenarios or PAPER_SCENARIOS:
         scenario = load_scenario(name)
-        run_dir = os.path.join(args.out, name)
-        rows = run_lockstep(cfg, scenario, run_dir).tcu.rows
-        m = estimator_metrics(rows, cfg.tcu.cycle_s)
-        m["slip_rms_rpm"] = _slip_rms(rows)
+        result = run_lockstep(cfg, scenario, os.path.join(args.out, name))
+        m = estimator_metrics(result.summary)
+        m["slip_rms_rpm"] = result.summary["slip_error_rpm"]["rms"]
         cascade_cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, cascade=True))
-        cascade_rows = run_lockstep(cascade_cfg, scenario, None).tcu.rows
-        m["slip_rms_rpm_cascade"] = _slip_rms(cascade_rows)
-        m["mse_observer_cascade"] = estimator_metrics(cascade_rows, cfg.tcu.cycle_s)["mse_observer"]
+        cascade = run_lockstep(cascade_cfg, scenario, None).summary
+        m["slip_rms_rpm_cascade"] = cascade["slip_error_rpm"]["rms"]
+        m["mse_observer_cascade"] = estimator_metrics(cascade)["mse_observer"]
         results[scenario.name] = m
-        traces[scenario.name] = np.asarray(rows, dtype=float)
+        traces[scenario.name] = result.signals
     study = {"scenarios": results, "settle_s": SETTLE_S,
+             "window": "samples with valid inputs and a finite true pressure, from settle_s after the estimation "
+                       "starts (its first such sample); convergence from the estimation start (hil.core.metrics)",
+             "reference_predictor": {"estimator": REFERENCE_ESTIMATOR, "column": "pressure_pred_bar",
+                                     "model_file": os.path.basename(cfg.actuator_model_file),
+                                     "model": cfg.observer.model},
              "paper": {"ratio_observer_predictor_combined": 0.63,
                        "note": "observer MSE about 37 % below the predictor's with combined uncertainties; "
                                "error within a fraction of the ~0.2 bar fluctuation except at isolated points"},
@@ -103,7 +95,8 @@ def _acceptance(results: dict) -> dict:
     c = results.get("paper-combined")
     if c:
         out["combined_ratio_le_0p5"] = bool(c["ratio_observer_predictor"] is not None and c["ratio_observer_predictor"] <= 0.5)
-        out["combined_within_0p1_ge_0p99"] = bool(c["frac_within_0p1_bar"] >= 0.99)
+        out["combined_within_0p1_ge_0p99"] = bool(c["frac_within_0p1_bar"] is not None
+                                                  and c["frac_within_0p1_bar"] >= 0.99)
     i = results.get("initial-error")
     if i:
         out["initial_error_converges_within_0p3_s"] = bool(i["convergence_s"] is not None and i["convergence_s"] <= 0.3)
@@ -118,10 +111,11 @@ def _print_table(results: dict, acceptance: dict) -> None:
     print(f"{'scenario':<20} {'MSE obs':>9} {'MSE luen':>9} {'MSE pred':>9} {'obs/pred':>9} "
           f"{'<=0.1bar':>9} {'conv s':>7} {'slip rms':>9} {'cascade':>8} {'MSE KF':>9}")
     for name, m in results.items():
-        print(f"{name:<20} {m['mse_observer']:9.5f} {m['mse_luenberger']:9.5f} {m['mse_predictor']:9.5f} "
-              f"{_fmt(m['ratio_observer_predictor'], '9.3f')} {m['frac_within_0p1_bar']:9.3f} "
-              f"{_fmt(m['convergence_s'], '7.2f')} {m['slip_rms_rpm']:9.2f} {m['slip_rms_rpm_cascade']:8.2f} "
-              f"{m['mse_kalman']:9.5f}")
+        print(f"{name:<20} {_fmt(m['mse_observer'], '9.5f')} {_fmt(m['mse_luenberger'], '9.5f')} "
+              f"{_fmt(m['mse_predictor'], '9.5f')} {_fmt(m['ratio_observer_predictor'], '9.3f')} "
+              f"{_fmt(m['frac_within_0p1_bar'], '9.3f')} {_fmt(m['convergence_s'], '7.2f')} "
+              f"{_fmt(m['slip_rms_rpm'], '9.2f')} {_fmt(m['slip_rms_rpm_cascade'], '8.2f')} "
+              f"{_fmt(m['mse_kalman'], '9.5f')}")
     print("paper (combined): observer/predictor MSE ~0.63; acceptance: " +
           ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in acceptance.items()))
 
@@ -133,12 +127,12 @@ def _plot(traces: dict, path: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(len(traces), 1, figsize=(10, 2.6 * len(traces)), squeeze=False)
-    for ax, (name, a) in zip(axes[:, 0], traces.items()):
-        t = a[:, COL["t_s"]]
-        ax.plot(t, a[:, COL["pressure_true_bar"]], "k", lw=1.2, label="true (bench sensor)")
-        ax.plot(t, a[:, COL["pressure_est_bar"]], lw=0.9, label="robust observer")
-        ax.plot(t, a[:, COL["pressure_luen_bar"]], lw=0.8, ls="--", label="Luenberger")
-        ax.plot(t, a[:, COL["pressure_pred_bar"]], lw=0.8, ls=":", label="predictor")
+    for ax, (name, signals) in zip(axes[:, 0], traces.items()):
+        t = signals["t_s"]
+        ax.plot(t, signals["pressure_true_bar"], "k", lw=1.2, label="true (bench sensor)")
+        ax.plot(t, signals["pressure_est_bar"], lw=0.9, label="robust observer")
+        ax.plot(t, signals["pressure_luen_bar"], lw=0.8, ls="--", label="Luenberger")
+        ax.plot(t, signals["pressure_pred_bar"], lw=0.8, ls=":", label="predictor")
         ax.set_title(name, fontsize=9)
         ax.set_ylabel("P_c [bar]")
         ax.grid(True)
@@ -171,10 +165,8 @@ def _one_draw(job):
              "vehicle": {"passengers_kg": draw["passengers_kg"]},
              "engine": {"estimate_random_nm": draw["estimate_random_nm"], "estimate_seed": draw["estimate_seed"]}}
     scenario = dataclasses.replace(base, duration_s=duration_s, variations=(), plant=plant)
-    rows = run_lockstep(cfg, scenario, None).tcu.rows
-    m = estimator_metrics(rows, cfg.tcu.cycle_s)
-    return {**draw, "rms_observer": math.sqrt(m["mse_observer"]), "rms_luenberger": math.sqrt(m["mse_luenberger"]),
-            "rms_predictor": math.sqrt(m["mse_predictor"]), "rms_kalman": math.sqrt(m["mse_kalman"]),
+    m = estimator_metrics(run_lockstep(cfg, scenario, None).summary)
+    return {**draw, **{f"rms_{key}": (m["estimators"].get(name) or {}).get("rms_bar") for name, key in STUDY_NAMES},
             "diverged": m["diverged"]}
 
 
@@ -185,9 +177,9 @@ def run_montecarlo(args) -> int:
     draws, _ = map_runs(_one_draw, jobs, args.jobs)
     summary = {}
     for key in ("rms_observer", "rms_luenberger", "rms_predictor", "rms_kalman"):
-        x = np.asarray([d[key] for d in draws])
-        summary[key] = {"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)),
-                        "max": float(np.max(x))}
+        x = np.asarray([d[key] for d in draws if d[key] is not None], dtype=float)
+        summary[key] = ({"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)),
+                         "max": float(np.max(x))} if x.size else {"p50": None, "p95": None, "max": None})
     result = {"scenario": args.scenario, "duration_s": args.duration, "draws": args.draws, "seed": args.seed,
               "diverged": int(sum(d["diverged"] for d in draws)), "summary": summary, "runs": draws}
     os.makedirs(args.out, exist_ok=True)
@@ -195,7 +187,7 @@ def run_montecarlo(args) -> int:
     print(f"{args.draws} draws of mu, c, passengers, torque-error bound in the design ranges "
           f"({args.scenario}, {args.duration} s each); diverged: {result['diverged']}")
     for key, s in summary.items():
-        print(f"  {key:<16} p50 {s['p50']:.4f}  p95 {s['p95']:.4f}  max {s['max']:.4f} bar")
+        print(f"  {key:<16} p50 {_fmt(s['p50'], '.4f')}  p95 {_fmt(s['p95'], '.4f')}  max {_fmt(s['max'], '.4f')} bar")
     return 1 if result["diverged"] else 0
 
 
@@ -213,7 +205,7 @@ def run_tradeoff(args) -> int:
             point_cfg = dataclasses.replace(cfg, observer=oc)
             per = {}
             for scenario in scenarios:
-                m = estimator_metrics(run_lockstep(point_cfg, scenario, None).tcu.rows, cfg.tcu.cycle_s)
+                m = estimator_metrics(run_lockstep(point_cfg, scenario, None).summary)
                 per[scenario.name] = {k: m[k] for k in ("mse_observer", "mse_luenberger", "mse_predictor",
                                                          "mse_kalman", "ratio_observer_predictor",
                                                          "ratio_luenberger_predictor")}
