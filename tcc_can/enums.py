@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import enum
 import re
+from typing import Any, cast
 
 from . import messages
 from .codec import load_database
@@ -28,7 +29,8 @@ def value_table_enum(database, message_name: str, signal_name: str) -> type[enum
     if not signal.choices:
         raise ValueError(f"DBC signal {message_name}.{signal_name} has no VAL_ table")
     members = [(member_name(str(name)), int(value)) for value, name in sorted(signal.choices.items())]
-    return enum.IntEnum(signal_name, members, module=__name__, qualname=signal_name)
+    # the functional API builds a class; typeshed types the call as an instance
+    return cast(type[enum.IntEnum], enum.IntEnum(signal_name, members, module=__name__, qualname=signal_name))
 
 
 def _value_table_enums() -> tuple[type[enum.IntEnum], type[enum.IntEnum]]:
@@ -37,4 +39,8 @@ def _value_table_enums() -> tuple[type[enum.IntEnum], type[enum.IntEnum]]:
             value_table_enum(database, messages.OBSERVER, "ObserverStatus"))
 
 
+# Typed Any: the members exist once the DBC is read, so a type checker cannot know them (tests/test_can_matrix.py
+# checks them against the DBC).
+TccMode: Any
+ObserverStatus: Any
 TccMode, ObserverStatus = _value_table_enums()
