@@ -79,8 +79,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
             writer.stop()
         plant_bus.shutdown()
         tcu_bus.shutdown()
-    timing = {"period_us": period_statistics_us(scheduler.periods_us), "deadline_misses": scheduler.deadline_misses,
-              "clock": "simulated"}
+    task_timing = {"period_us": period_statistics_us(scheduler.periods_us),
+                   "deadline_misses": scheduler.deadline_misses, "clock": "simulated"}
     duration_s = round(len(tcu.rows) * period, 6) if interrupted else scenario.duration_s
     result = LockstepResult({}, tcu, plant_node)
     if out_dir and write_files:
@@ -90,7 +90,7 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
     else:
         signals = result.signals
     facts = RunFacts(scenario=scenario.name, mode="lockstep", bus=f"virtual:{channel}", duration_s=duration_s,
-                     timing=timing,
+                     timing=task_timing,
                      frames=recorder.frame_statistics(tcu.tx_frames + plant_node.tx_frames,
                                                       [tcu.receiver.stats, plant_node.receiver.stats],
                                                       tcu.saturated_signals + plant_node.saturated_signals),

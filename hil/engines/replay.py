@@ -122,7 +122,7 @@ def run_replay(cfg, log_path: str, out_dir: str, channel: str | None = None) -> 
     signals_path = os.path.join(out_dir, "signals.csv")
     recorder.write_signals_csv(signals_path, node.rows)
     signals = recorder.read_signals_csv(signals_path)  # the figures are the file's, as hil report's
-    vs_log = {"cycles_compared": sum(1 for r in recorded if r is not None)}
+    vs_log: dict[str, float | int | None] = {"cycles_compared": sum(1 for r in recorded if r is not None)}
     for column, signal in VS_LOG:
         diffs = [abs(value - rec[signal]) for value, rec in zip(signals[column], recorded)
                  if rec is not None and math.isfinite(value)]

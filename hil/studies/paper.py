@@ -74,7 +74,7 @@ def run_paper(args) -> int:
         m["mse_observer_cascade"] = estimator_metrics(cascade)["mse_observer"]
         results[scenario.name] = m
         traces[scenario.name] = result.signals
-    study = {"scenarios": results, "settle_s": SETTLE_S,
+    study: dict = {"scenarios": results, "settle_s": SETTLE_S,
              "window": "samples with valid inputs and a finite true pressure, from settle_s after the estimation "
                        "starts (its first such sample); convergence from the estimation start (hil.core.metrics)",
              "reference_predictor": {"estimator": REFERENCE_ESTIMATOR, "column": "pressure_pred_bar",
