@@ -121,6 +121,8 @@ def test_scenario_name_is_the_packaged_scenario_and_a_path_is_a_file(tmp_path, m
 
 
 @pytest.mark.parametrize("argv, extra", [
+    (["report", "RUN"], "plot"),
+    (["study", "paper", "--out", "OUT"], "plot"),
     (["plant-check", "--out", "OUT"], "plot"),
     (["run", "--bus", "remote", "--duration", "1", "--out", "OUT"], "remote"),
 ])

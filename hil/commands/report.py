@@ -18,6 +18,7 @@ import numpy as np
 
 from hil.core import metrics, recorder
 from hil.core.config_loader import ConfigError
+from hil.core.extras import require
 
 REPORT_FILE = "report.md"
 PLOT_FILE = "report.png"
@@ -161,6 +162,7 @@ def plot_run(signals: dict[str, np.ndarray], path: str, title: str) -> None:
 
 
 def run_report_cmd(args) -> int:
+    require("matplotlib", "hil report (report.png)")
     summary, signals = load_run(args.run_dir)
     text = render_markdown(args.run_dir, summary, signals)
     path = os.path.join(args.run_dir, REPORT_FILE)

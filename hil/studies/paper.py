@@ -19,6 +19,7 @@ import numpy as np
 
 from hil.core import metrics, recorder
 from hil.core.config import load_bench_config
+from hil.core.extras import require
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
@@ -60,6 +61,7 @@ def estimator_metrics(summary: dict) -> dict:
 
 
 def run_paper(args) -> int:
+    require("matplotlib", "hil study paper (study.png)")
     cfg = load_bench_config(args.config)
     os.makedirs(args.out, exist_ok=True)
     results, traces = {}, {}
