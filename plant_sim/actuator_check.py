@@ -67,7 +67,7 @@ def _ramp_hold(st: ActuatorStepper, t_s: float, d_from: float, d_to: float, n_ra
     return t_s, acc / n_avg, acc_s / n_avg
 
 
-def steady_state_map(p: ActuatorParams, duties_pct: Sequence[float], settle_s: float = 0.5,
+def steady_state_map(p: ActuatorParams, duties_pct: Sequence[float] | np.ndarray, settle_s: float = 0.5,
                      from_above: bool = False, return_solenoid: bool = False):
     """Steady-state P_c [bar] at each duty [%], every point approached from below (``from_above``: above).
 
@@ -139,7 +139,7 @@ def _first_crossing(duty: np.ndarray, pres: np.ndarray, level: float, rising: bo
 
 
 def hysteresis_width_pct(duty_up, p_up, duty_down, p_down,
-                         levels_bar: Sequence[float] | None = None) -> float:
+                         levels_bar: Sequence[float] | np.ndarray | None = None) -> float:
     """Mean duty gap [%] between rising and falling branch at the same pressure.
 
     For each level (default 0.1, 0.15, ... 0.5 bar) the rising branch's first upward crossing and the

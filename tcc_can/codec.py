@@ -11,9 +11,9 @@ supervision state machine over many frames is a separate concern and builds on `
 from __future__ import annotations
 
 import importlib.resources
-import os
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import Any
 
 import can
 import cantools
@@ -22,7 +22,7 @@ from cantools.autosar.end_to_end import apply_profile2_crc, check_profile2_crc
 from . import e2e
 
 # The repository's dbc/ is installed as the data package ``tcc_can.dbc`` (pyproject.toml: package-dir).
-DEFAULT_DBC_PATH = os.fspath(importlib.resources.files("tcc_can.dbc") / "tcc_hil.dbc")
+DEFAULT_DBC_PATH = str(importlib.resources.files("tcc_can.dbc") / "tcc_hil.dbc")  # installed as files (pip)
 E2E_ATTRIBUTE = "E2EDataIdBase"
 COUNTER_MODULO = 16
 
@@ -40,11 +40,14 @@ CHECK_STATUS_BY_REJECT = {REJECT_DLC: e2e.ERROR, REJECT_CRC: e2e.ERROR, REJECT_D
 def load_database(path: str = DEFAULT_DBC_PATH) -> cantools.database.can.Database:
     """Load the project DBC (raises ``ValueError`` naming the file if it cannot be parsed)."""
     try:
-        return cantools.database.load_file(path, strict=True)
+        database = cantools.database.load_file(path, strict=True)
     except FileNotFoundError:
         raise ValueError(f"{path}: DBC file not found") from None
     except Exception as exc:  # cantools raises several parse error types
         raise ValueError(f"{path}: cannot load DBC: {exc}") from exc
+    if not isinstance(database, cantools.database.can.Database):  # e.g. a diagnostics (.cdd) file
+        raise ValueError(f"{path}: not a CAN database")
+    return database
 
 
 def _e2e_data_ids(message) -> tuple[int, ...] | None:
@@ -59,7 +62,9 @@ def _e2e_data_ids(message) -> tuple[int, ...] | None:
 class FrameSpec:
     """One DBC message prepared once: its cantools message, E2E data IDs and signal names."""
 
-    message: object
+    # a cantools.database.can.Message; Any because its annotations (bytes only, limits optional) are
+    # narrower than what it takes at run time, and the per-frame path should not convert for the checker
+    message: Any
     data_ids: tuple[int, ...] | None
     crc_signal: str | None
     counter_signal: str | None
@@ -128,6 +133,7 @@ class FrameSender:
             payload = self._encode(merged, scaling=True, strict=False)
         else:
             counter = self.counter
+            assert spec.counter_signal is not None and spec.crc_signal is not None  # set with data_ids
             merged[spec.counter_signal] = counter
             merged[spec.crc_signal] = 0
             raw = self._encode(merged, scaling=True, strict=False)
@@ -210,7 +216,7 @@ class FrameReceiver:
             return None
         if spec.data_ids is not None:
             counter = data[1] & 0x0F
-            if not check_profile2_crc(data, spec.data_ids[counter]):
+            if not check_profile2_crc(data, spec.data_ids[counter]):  # type: ignore[arg-type]  # bytearray reads as bytes
                 self._reject(REJECT_CRC)
                 return None
             last = self._last_counter.get(spec.frame_id)

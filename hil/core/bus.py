@@ -13,6 +13,7 @@ import socket
 import subprocess
 import sys
 import time
+import typing
 from dataclasses import replace
 from urllib.parse import urlparse
 
@@ -93,6 +94,7 @@ class RemoteServer:
         self.channel = cfg.channel
         self.log_path = log_path
         self.process: subprocess.Popen | None = None
+        self._log: typing.BinaryIO | None = None
 
     def __enter__(self) -> RemoteServer:
         self.start()
@@ -109,11 +111,10 @@ class RemoteServer:
         except OSError:
             raise ConfigError(f"--remote-url: port {self.port} on 127.0.0.1 is in use (another bench or "
                               "server?); pick another with --remote-url ws://127.0.0.1:PORT") from None
-        out = open(self.log_path, "wb") if self.log_path else subprocess.DEVNULL
-        self._log = out if self.log_path else None
+        self._log = open(self.log_path, "wb") if self.log_path else None
         self.process = subprocess.Popen(
             [sys.executable, "-m", "can_remote", "-H", "127.0.0.1", "-p", str(self.port), "-i", "virtual",
-             "-c", self.channel, "-v"], stdout=out, stderr=subprocess.STDOUT,
+             "-c", self.channel, "-v"], stdout=self._log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
             start_new_session=True)  # Ctrl-C stops the nodes first; the server is stopped last, by us
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -140,7 +141,7 @@ class RemoteServer:
                 self.process.kill()
                 self.process.wait()
         self.process = None
-        if getattr(self, "_log", None) is not None:
+        if self._log is not None:
             self._log.close()
             self._log = None
 

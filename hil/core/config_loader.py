@@ -16,7 +16,7 @@ import yaml
 
 # The repository's configs/ is installed as the data package ``hil.configs`` (pyproject.toml: package-dir),
 # so these are the checkout's files in an editable install and the wheel's copies in any other.
-CONFIG_DIR = os.fspath(importlib.resources.files("hil.configs"))
+CONFIG_DIR = str(importlib.resources.files("hil.configs"))  # a directory: installed as files (pip)
 SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
 BATCH_DIR = os.path.join(CONFIG_DIR, "batch")
 DEFAULT_CONFIG_PATH = os.path.join(CONFIG_DIR, "default.yaml")

@@ -40,7 +40,7 @@ def _profile_points(value, where: str, source: str) -> tuple[tuple[float, float]
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return ((0.0, float(value)),)
     if isinstance(value, list) and value:
-        points = []
+        points: list[tuple[float, float]] = []
         for i, point in enumerate(value):
             if (not isinstance(point, (list, tuple)) or len(point) != 2
                     or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in point)):
