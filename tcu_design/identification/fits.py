@@ -327,7 +327,7 @@ def fit_hammerstein_static(
     first = ls_fit(y, v)
     a, b = first[1]
     if method == "sm":
-        a, b = _steiglitz_mcbride(ls_fit, lambda params: _free_run_mse(*params, v, y), y, v, first, a_init,
+        a, b = _steiglitz_mcbride(ls_fit, lambda params: _free_run_mse(params[0], params[1], v, y), y, v, first, a_init,
                                   n_sm_iter)
     mean_phi = float(np.mean(np.polyval(poly, np.clip(u, *rng))))
     if abs(mean_phi) < 1e-12 * float(np.max(np.abs(poly))):
