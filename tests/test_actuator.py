@@ -1,17 +1,25 @@
 """Truth actuator (plant_sim.actuator): the measured properties DESIGN.md section 3 asks for.
 
 Every figure is measured on simulated time with the 1 ms stepper (plant_sim.actuator_check); no
-wall-clock assertions.  The characterisation runs once per module (about 5 s).
+wall-clock assertions.  The characterisation is the README's command, ``hil plant-check --out DIR``, run once
+per module (about 6 s); its ``actuator.json`` is what the tests read.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
+import json
 import math
 
 import numpy as np
 import pytest
 
+from hil.cli import main
+from hil.core.config import load_bench_config
+from hil.core.plant_assembly import scenario_plant_params
+from hil.core.scenario import Scenario
 from plant_sim.actuator import (
     IDX_SOLENOID,
     N_STATES,
@@ -21,11 +29,9 @@ from plant_sim.actuator import (
     actuator_rhs,
 )
 from plant_sim.actuator_check import (
-    characterise,
     fit_second_order,
     hysteresis_sweep,
     hysteresis_width_pct,
-    plot_characterisation,
     slope_breaks_pct,
     steady_state_map,
     step_response,
@@ -36,8 +42,19 @@ NOMINAL = ActuatorParams()
 
 
 @pytest.fixture(scope="module")
-def char() -> dict:
-    return characterise(NOMINAL)
+def plant_check(tmp_path_factory) -> dict:
+    """``hil plant-check --out DIR`` once: exit code, its ``actuator.json``, what it printed, the directory."""
+    out = tmp_path_factory.mktemp("plant-check")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main(["plant-check", "--out", str(out)])
+    return {"code": code, "json": json.loads((out / "actuator.json").read_text()), "stdout": printed.getvalue(),
+            "dir": out}
+
+
+@pytest.fixture(scope="module")
+def char(plant_check) -> dict:
+    return plant_check["json"]
 
 
 def _map(char):
@@ -180,7 +197,8 @@ def test_fit_second_order_recovers_a_known_system():
 
 
 def test_stepper_agrees_with_radau():
-    """1 ms stepper (4 ROS2 sub-steps) vs solve_ivp Radau rtol 1e-8, 2 s duty profile: < 0.02 bar."""
+    """1 ms stepper (4 ROS2 sub-steps) vs solve_ivp Radau rtol 1e-8, 2 s duty profile: max 0.0099 bar (README
+    "Other plant checks"; half a unit of its last digit)."""
     from scipy.integrate import solve_ivp
 
     profile = [(0.0, 60.0), (0.2, 70.0), (0.6, 66.0), (1.0, 80.0), (1.4, 58.0), (1.7, 72.0)]
@@ -207,7 +225,7 @@ def test_stepper_agrees_with_radau():
         y_ref[k0:k1 + 1] = sol.y[7] - sol.y[8]
         x = sol.y[:, -1]
     err = np.abs(y_step - y_ref)
-    assert err.max() < 0.02
+    assert err.max() == pytest.approx(0.0099, abs=5e-5)
     assert np.sqrt(np.mean(err ** 2)) < 0.005
 
 
@@ -240,7 +258,8 @@ def test_ripple_on_peak_to_peak_at_70_pct():
     p = dataclasses.replace(NOMINAL, pwm_ripple=True)
     st = ActuatorStepper(p, 1e-3, x0=actuator_initial_state(NOMINAL, 70.0))
     y = np.array([st.step(k * 1e-3, 70.0) for k in range(2000)])[1000:]
-    assert 0.05 <= np.ptp(y) <= 0.3
+    # README actuator table: 0.164 bar peak-to-peak (half a unit of the last digit), target 0.1-0.2 bar
+    assert np.ptp(y) == pytest.approx(0.164, abs=5e-4)
     assert 0.0 <= st.x[IDX_SOLENOID] <= 4.2
 
 
@@ -272,13 +291,56 @@ def test_oil_temperature_changes_time_constant_and_gain():
 # --- outputs ---------------------------------------------------------------------------------------
 
 
-def test_characterise_keys_and_plot(char, tmp_path):
+def test_plant_check_writes_actuator_json_png_and_its_figures(plant_check):
+    assert plant_check["code"] == 0
+    char = plant_check["json"]
     for key in ("zero_pressure_duty_pct", "hysteresis_width_pct", "natural_frequency_hz", "damping_ratio",
                 "max_pressure_bar"):
         assert isinstance(char[key], float)
     for key in ("map_duty_pct", "map_pressure_up_bar", "map_pressure_down_bar"):
         assert len(char[key]) == 101 and all(isinstance(v, float) for v in char[key])
     assert char["map_duty_pct"][0] == 0.0 and char["map_duty_pct"][-1] == 100.0
-    png = tmp_path / "actuator.png"
-    plot_characterisation(char, str(png))
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert char["variations"] == []
+    png = plant_check["dir"] / "actuator.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 1000
+    # what the command prints is the README's actuator table, digit for digit
+    printed = plant_check["stdout"].splitlines()
+    for line in ("zero-pressure duty      60.04 %",
+                 "hysteresis width        2.91 % duty",
+                 "natural frequency       5.39 Hz, damping ratio 0.645",
+                 "max pressure            3.75 bar",
+                 "slope breaks            [63.0, 76.0, 91.0] % duty",
+                 "solenoid pressure       0.00 .. 4.07 bar"):
+        assert line in printed, line
+
+
+def test_plant_check_figures_are_the_readmes(char):
+    """README "Actuator figures" (``hil plant-check``). Simulated time, deterministic: each tolerance is half a
+    unit of the README's last printed digit."""
+    readme = {"zero_pressure_duty_pct": (60.04, 0.005), "hysteresis_width_pct": (2.91, 0.005),
+              "natural_frequency_hz": (5.39, 0.005), "damping_ratio": (0.645, 0.0005),
+              "max_pressure_bar": (3.75, 0.005),  # rising branch
+              "solenoid_pressure_min_bar": (0.00, 0.005), "solenoid_pressure_max_bar": (4.07, 0.005)}
+    for key, (value, tol) in readme.items():
+        assert char[key] == pytest.approx(value, abs=tol), key
+    d, up, down = _map(char)
+    assert down.max() == pytest.approx(3.86, abs=0.005)  # max pressure, falling branch
+    assert char["slope_break_duties_pct"] == [63.0, 76.0, 91.0]
+    # the break at 91 %: the rising map jumps 3.28 -> 3.74 bar from 90 to 91 % duty
+    assert up[d == 90.0][0] == pytest.approx(3.28, abs=0.005) and up[d == 91.0][0] == pytest.approx(3.74, abs=0.005)
+
+
+def test_hot_oil_is_faster_with_a_lower_gain(char):
+    """README actuator table, row ``hot_oil`` (120 degC; ``hil plant-check --variation hot_oil``): 8.5 Hz, max
+    2.47 bar (half a unit of the last digit). Measured with the functions and arguments ``characterise`` uses
+    for these two figures (the 65 -> 72 % step fit, the maximum of the rising map), without the sweeps this row
+    does not print (2 s instead of 6 s)."""
+    cfg = load_bench_config()
+    hot = scenario_plant_params(cfg, Scenario(variations=("hot_oil",), source="<test>")).actuator
+    assert hot.oil_temp_degC == 120.0
+    t, y = step_response(hot, 65.0, 72.0, 1.5)
+    f_hz, _ = fit_second_order(t, y)
+    max_bar = float(np.max(steady_state_map(hot, np.arange(0.0, 101.0, 1.0))))
+    assert f_hz == pytest.approx(8.5, abs=0.05)
+    assert max_bar == pytest.approx(2.47, abs=0.005)
+    assert f_hz > char["natural_frequency_hz"] and max_bar < char["max_pressure_bar"]

@@ -1,4 +1,5 @@
-"""The analysis commands end to end: design-observer, plant-check, study (their files and exit codes)."""
+"""The analysis commands end to end: design-observer, study, bench (their files and exit codes; plant-check:
+tests/test_actuator.py, which reads its actuator.json)."""
 import csv
 import json
 
@@ -19,20 +20,6 @@ def test_design_observer_writes_verified_gains(tmp_path, capsys):
     design = ObserverDesign.from_dict(data["gears"][3])  # re-runs the design checks on load
     assert np.all(np.real(design.eigenvalues) < 0)
     assert design.eta >= design.p11 * design.rho_radps2
-
-
-def test_plant_check_writes_actuator_json(tmp_path, capsys):
-    assert main(["plant-check", "--out", str(tmp_path)]) == 0
-    data = json.loads((tmp_path / "actuator.json").read_text())
-    for key in ("zero_pressure_duty_pct", "hysteresis_width_pct", "natural_frequency_hz", "damping_ratio",
-                "max_pressure_bar", "map_duty_pct", "map_pressure_up_bar", "map_pressure_down_bar"):
-        assert key in data
-    assert abs(data["zero_pressure_duty_pct"] - 60.0) <= 2.0
-    assert 2.0 <= data["hysteresis_width_pct"] <= 4.0
-    assert 4.0 <= data["natural_frequency_hz"] <= 6.0
-    assert len(data["map_duty_pct"]) == len(data["map_pressure_up_bar"]) == len(data["map_pressure_down_bar"])
-    assert (tmp_path / "actuator.png").stat().st_size > 1000
-    assert "slope breaks" in capsys.readouterr().out
 
 
 @pytest.fixture(scope="module")

@@ -65,7 +65,9 @@ def _check_stall(plant: Plant, n_ref: float):
     t_p, _ = plant.parts.converter.torques(plant.w_e, plant.w_t)
     assert abs(plant.w_t * RPM) < 0.1  # vehicle held
     assert plant.pressure_bar < 0.0
-    assert abs(n - n_ref) / n_ref < 0.02, f"stall speed {n:.1f} rpm vs {n_ref:.1f} rpm"
+    # README "Other plant checks": stall speed 2310.8 rpm (half a unit of the last digit), the root within 1e-5 %
+    assert n == pytest.approx(2310.8, abs=0.05)
+    assert abs(n - n_ref) / n_ref < 1e-7, f"stall speed {n:.4f} rpm vs {n_ref:.4f} rpm"
     assert abs(t_p - (n / K_STALL) ** 2) / t_p < 0.02
     assert abs(plant.t_e - t_p) / t_p < 0.02, f"T_e {plant.t_e:.1f} N m vs T_p {t_p:.1f} N m"
 
@@ -78,7 +80,7 @@ def test_stall_speed_open_converter_default_params():
 
 
 def test_stall_speed_open_converter_without_clutch_drag():
-    """Same stall with c = 0 (open clutch transmits nothing): measured 2310.833 rpm vs brentq 2310.833 rpm."""
+    """Same stall with c = 0 (open clutch transmits nothing): measured 2310.8331 rpm vs brentq 2310.8332 rpm."""
     params = PlantParams(vehicle=VehicleParams(mass_kg=1e9), clutch=ClutchParams(damping_nms_per_rad=0.0))
     n_ref = _stall_root_rpm(params.engine)
     assert 2000.0 < n_ref < 2600.0  # a plausible stall speed for a 2.0 L engine and K_stall = 186
@@ -164,7 +166,7 @@ def test_tcc_locks_and_unlocks():
         if (k + 1) % 100 == 0:
             ws.append(plant.w_e)
     assert plant.locked and plant.lock_events == 1
-    assert max_slip < 1.0, f"locked max |slip| {max_slip:.3g} rpm"
+    assert max_slip == 0.0, f"locked max |slip| {max_slip:.3g} rpm"  # README: 0 rpm (the lock is rigid)
     # independent: (I_e + I_v) dw/dt = T_e - T_l / (r_t r_f) (T_p = T_t = 0 at SR = 1), T_e lag
     eng, veh = Engine(p.engine), p.vehicle
     ratio = p.gearbox.ratios[3] * p.gearbox.final_drive_ratio
@@ -195,7 +197,9 @@ def test_tcc_locks_and_unlocks():
         if t_10 is None and (plant.w_e - plant.w_t) * RPM > 10.0:
             t_10 = plant.t_s
     assert t_break is not None and t_10 is not None, "TCC did not unlock within 1 s of duty 55 %"
-    # measured: break-away 27 ms, slip > 10 rpm 35 ms after the duty drop (actuator ~5 Hz: < one period)
+    # README "Other plant checks": break-away 36 ms after the duty drop (1 ms steps: half a step of tolerance);
+    # slip > 10 rpm after 45 ms (the actuator, ~5 Hz, within one period)
+    assert t_break - t_drop == pytest.approx(0.036, abs=5e-4)
     assert t_10 - t_drop < 0.2
     assert (plant.w_e - plant.w_t) * RPM > 10.0  # drive: the engine runs up, positive slip
 
@@ -238,13 +242,12 @@ def test_plant_matches_solve_ivp_while_slipping():
     err_slip = np.max(np.abs(got[:, 0] - slip_ref))
     err_n = np.max(np.abs(got[:, 1] - n_ref))
     err_p = np.max(np.abs(got[:, 2] - p_ref))
-    # measured: 0.095 rpm slip, 0.093 rpm engine speed, 0.0008 bar (Radau gives the same reference to 1e-6).
-    # Sources: engine request and road load held over 1 ms, duty held over 1 ms, the actuator's first-order
-    # semi-implicit sub-steps. Margins ~5-10x the measured error, far below the ~0.2 bar pressure ripple and
-    # the slip resolution the TCU works with.
-    assert err_slip < 0.5, err_slip
-    assert err_n < 0.5, err_n
-    assert err_p < 0.01, err_p
+    # README "Other plant checks": max error 0.040 rpm slip, 0.0004 bar P_c (half a unit of the last digit);
+    # engine speed 0.039 rpm. Sources: engine request and road load held over 1 ms, duty held over 1 ms, the
+    # actuator's sub-steps; far below the ~0.2 bar pressure ripple and the 0.1 rpm slip resolution on CAN.
+    assert err_slip == pytest.approx(0.040, abs=5e-4), err_slip
+    assert err_n == pytest.approx(0.039, abs=5e-4), err_n
+    assert err_p == pytest.approx(0.0004, abs=5e-5), err_p
 
 
 # ------------------------------------------------------------------------------------------------
