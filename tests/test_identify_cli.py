@@ -1,5 +1,12 @@
-"""``hil identify``: over the bus in lockstep, and offline from CSV with one-line errors on bad files."""
+"""``hil identify``: over the bus in lockstep, and offline from CSV with one-line errors on bad files.
+
+The bus identification runs once per module (``identified``, about 7 s); its ``model.yaml`` and printout are
+the README's identification table.
+"""
+import contextlib
 import dataclasses
+import io
+import re
 
 import numpy as np
 import pytest
@@ -12,6 +19,21 @@ from hil.core.scenario import scenario_from_mapping
 from hil.engines.lockstep import run_lockstep
 from tcu_design.identification import multisine
 from tcu_emulator.actuator_model import load_actuator_model
+
+
+def _identify(out, *flags):
+    """``hil identify --out OUT FLAGS``: (exit code, model.yaml as a dict, what it printed)."""
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        code = main(["identify", "--out", str(out), *flags])
+    return code, yaml.safe_load((out / "model.yaml").read_text()), printed.getvalue()
+
+
+@pytest.fixture(scope="module")
+def identified(tmp_path_factory):
+    out = tmp_path_factory.mktemp("identify")
+    code, model, printed = _identify(out)
+    return {"code": code, "model": model, "stdout": printed, "dir": out}
 
 
 def _write_csv(path, t, u, p):
@@ -57,15 +79,11 @@ def test_from_csv_recovers_a_known_actuator(tmp_path, capsys):
     assert "model written to" in capsys.readouterr().out
 
 
-def test_identify_over_the_bus_then_the_tcu_runs_with_the_model(tmp_path):
-    out = tmp_path / "id"
-    assert main(["identify", "--out", str(out)]) == 0
-    data = yaml.safe_load((out / "model.yaml").read_text())
-    for key in ("mse_arx10", "mse_reduced", "mse_hammerstein"):
-        assert data["metrics"]["validation"][key] < 0.05
+def test_identify_over_the_bus_then_the_tcu_runs_with_the_model(identified):
+    out, data = identified["dir"], identified["model"]
+    assert identified["code"] == 0
     assert len(data["arx"]["a"]) == 11 and data["arx"]["u_offset_pct"] == 60.0
-    assert 3.0 < data["reduced"]["natural_frequency_hz"] < 10.0
-    assert (out / "identification_data.csv").exists()
+    assert (out / "identification_data.csv").exists() and (out / "identification.png").exists()
     model = load_actuator_model(str(out / "model.yaml"))
     cfg = dataclasses.replace(load_bench_config(), actuator_model_file=str(out / "model.yaml"))
     scenario = scenario_from_mapping({"name": "with-new-model", "duration_s": 6.0, "gear": 3,
@@ -75,3 +93,69 @@ def test_identify_over_the_bus_then_the_tcu_runs_with_the_model(tmp_path):
     slip_error = signals["slip_rpm"][late] - signals["target_slip_rpm"][late]
     assert np.sqrt(np.mean(slip_error ** 2)) < 3.0  # slip holds 60 rpm
     assert np.isfinite(signals["pressure_est_bar"][late]).all()
+
+
+def test_the_shipped_model_is_what_identify_writes(identified):
+    """``configs/actuator_model.yaml``, the model the TCU loads, is ``hil identify``'s model.yaml key for key
+    (README: ``cp runs/identify/model.yaml configs/actuator_model.yaml``): a change to the identification
+    shows here until the file is regenerated."""
+    with open(load_bench_config().actuator_model_file, encoding="utf-8") as fh:
+        assert identified["model"] == yaml.safe_load(fh)
+
+
+def _map_mse_45_90(printed: str) -> dict:
+    """The printed steady-state map MSE over 45-90 % duty, per model (bar^2)."""
+    line = next(x for x in printed.splitlines() if x.strip().startswith("over 45-90 %:"))
+    return {name: float(v) for name, v in re.findall(r"(\w+) ([0-9.]+)", line.split(":", 1)[1])}
+
+
+def test_identify_figures_are_the_readmes(identified):
+    """README "Identifying the actuator" table and the lines under it. Lockstep is deterministic: each tolerance
+    is half a unit of the README's last printed digit."""
+    data = identified["model"]
+    fit, val = data["metrics"]["fit"], data["metrics"]["validation"]
+    one_step = {"arx10": (0.00228, 0.00189), "reduced": (0.00373, 0.00276), "hammerstein": (0.00269, 0.00204)}
+    for name, (fit_mse, val_mse) in one_step.items():
+        assert fit[f"mse_{name}"] == pytest.approx(fit_mse, abs=5e-6), name
+        assert val[f"mse_{name}"] == pytest.approx(val_mse, abs=5e-6), name
+    free_run = {"arx10": 0.0551, "reduced": 0.0636, "hammerstein": 0.0238}
+    for name, mse in free_run.items():
+        assert val[f"sim_mse_{name}"] == pytest.approx(mse, abs=5e-5), name
+    reduced, ham = data["reduced"], data["hammerstein"]
+    assert reduced["natural_frequency_hz"] == pytest.approx(6.57, abs=0.005)
+    assert reduced["damping"] == pytest.approx(0.68, abs=0.005)
+    assert ham["natural_frequency_hz"] == pytest.approx(6.29, abs=0.005)
+    assert ham["damping"] == pytest.approx(0.61, abs=0.005)
+    assert ham["degree"] == 4 and ham["play_halfwidth_pct"] == 0.0
+    assert reduced["in_band_max_rel_error"] == pytest.approx(0.093, abs=5e-4)  # "within 9.3 % up to 6 Hz"
+    assert reduced["check_hz"] == 6.0
+    # steady state against the plant's map (model minus map, bar) at 75 and 90 % and over 45-90 % (bar^2)
+    at = data["steady_state"]["error_at_75_90_pct"]
+    assert at["75"]["reduced"] == pytest.approx(-0.27, abs=0.005)
+    assert at["75"]["hammerstein"] == pytest.approx(-0.10, abs=0.005)
+    assert at["90"]["reduced"] == pytest.approx(-0.61, abs=0.005)
+    assert at["90"]["hammerstein"] == pytest.approx(-0.10, abs=0.005)
+    mse_45_90 = _map_mse_45_90(identified["stdout"])
+    assert mse_45_90["reduced"] == pytest.approx(0.097, abs=5e-4)
+    assert mse_45_90["hammerstein"] == pytest.approx(0.0087, abs=5e-5)
+
+
+@pytest.mark.slow
+def test_identify_with_a_play_operator_figures_are_the_readmes(tmp_path):
+    """README identification table, last row, and "Hysteresis": ``hil identify --play-max-pct 4`` keeps
+    h = 1.5 % (validation free-run MSE 0.0190 against 0.0238 bar^2 without play), 7.04 Hz, zeta 0.58. Half a unit
+    of the last printed digit; 10-20 s (17 widths fitted)."""
+    code, data, _ = _identify(tmp_path, "--play-max-pct", "4")
+    assert code == 0
+    ham, fit, val = data["hammerstein"], data["metrics"]["fit"], data["metrics"]["validation"]
+    assert ham["play_halfwidth_pct"] == 1.5
+    assert ham["natural_frequency_hz"] == pytest.approx(7.04, abs=0.005)
+    assert ham["damping"] == pytest.approx(0.58, abs=0.005)
+    assert fit["mse_hammerstein"] == pytest.approx(0.00260, abs=5e-6)
+    assert val["mse_hammerstein"] == pytest.approx(0.00197, abs=5e-6)
+    assert val["sim_mse_hammerstein"] == pytest.approx(0.0190, abs=5e-5)
+    scores = ham["play_selection"]["scores"]
+    assert len(scores) == 17 and scores["0.0"]["sim_mse"] == pytest.approx(0.0238, abs=5e-5)
+    # the play model that configs/play-model.yaml loads is this one
+    with open(load_bench_config("configs/play-model.yaml").actuator_model_file, encoding="utf-8") as fh:
+        assert data == yaml.safe_load(fh)
