@@ -1,7 +1,8 @@
 """Plant node: apply the duty received on CAN, integrate 10 ms at the plant step, publish the frames.
 
-The node is given its bus (any ``can.BusABC``), codec and the plant; the driver and road inputs come
-from ``environment(t_s) -> (throttle_pct, grade_pct, gear)``. If no valid TCC command arrives for
+The node is given, when it is built, its bus (any ``can.BusABC``; the bench may put a fault-injecting or
+logging wrapper in between), codec, the plant, its parameters and the stamp function for its frames'
+timestamps; the driver and road inputs come from ``environment(t_s) -> (throttle_pct, grade_pct, gear)``. If no valid TCC command arrives for
 ``command_timeout_s`` the duty falls to 0 % (the solenoid's unpowered state: clutch open).
 """
 from __future__ import annotations
@@ -30,24 +31,27 @@ class PlantNodeParams:
     publish_bench_frame: bool = True
 
 
+def frames_carry_node_time(t_s: float) -> float:
+    """The default stamp: a frame's timestamp is the node time it is sent at (s)."""
+    return t_s
+
+
 class PlantNode:
     """``tick(t_s)``: read commands, advance the plant by one period, publish at the new time."""
 
     def __init__(self, bus: can.BusABC, codec, plant, environment, params: PlantNodeParams = PlantNodeParams(),
-                 frame_log: can.Listener | None = None):
+                 stamp=frames_carry_node_time):
         self.bus = bus
         self.plant = plant
         self.environment = environment
         self.params = params
-        self.frame_log = frame_log
+        self.stamp = stamp  # stamp(t_s): timestamp (s) of a frame sent at node time t_s (s)
         self.receiver = codec.receiver([MSG_TCC_COMMAND])
         self.speeds_sender = codec.sender(MSG_SPEEDS)
         self.torque_sender = codec.sender(MSG_ENGINE_TORQUE)
         self.truth_sender = codec.sender(MSG_PRESSURE_TRUE)
         self.last_command_s = -math.inf
-        self.tx_frames = 0
-        self.fault_injector = None  # the bench may set one (hil.faults): faults on what this node sends
-        self.stamp_offset_s = 0.0  # added to node time for frame timestamps (epoch in real time)
+        self.tx_frames = 0  # frames handed to the bus
         self.engine_torque_estimate_nm = 0.0
 
     def receive_commands(self, t_s: float) -> None:
@@ -56,8 +60,6 @@ class PlantNode:
             msg = self.bus.recv(timeout=0.0)
             if msg is None:
                 return
-            if self.frame_log is not None:
-                self.frame_log(msg)
             decoded = self.receiver.decode(msg)
             if decoded is None:
                 continue
@@ -67,8 +69,7 @@ class PlantNode:
             self.last_command_s = t_s
 
     def _send(self, sender, values: dict, t_s: float) -> None:
-        self.tx_frames += sender.send(self.bus, values, t_s + self.stamp_offset_s, self.frame_log,
-                                      self.fault_injector, t_s)
+        self.tx_frames += sender.send(self.bus, values, self.stamp(t_s))
 
     @property
     def saturated_signals(self) -> int:

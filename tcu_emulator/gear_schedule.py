@@ -8,11 +8,13 @@ from __future__ import annotations
 
 
 class GearScheduledObserver:
-    """Holds one observer per gear; ``select(gear)`` before ``reset``/``step`` (unknown gears keep the last)."""
+    """An estimator of the TCU (``tcu_emulator.estimator.Estimator``) named ``name``: one observer per gear;
+    ``select(gear)`` before ``reset``/``step`` (unknown gears keep the last)."""
 
-    def __init__(self, by_gear: dict):
+    def __init__(self, name: str, by_gear: dict):
         if not by_gear:
             raise ValueError("gear scheduling needs at least one observer design")
+        self.name = name
         self.by_gear = dict(by_gear)
         self.gear = min(self.by_gear)
         self.current = self.by_gear[self.gear]

@@ -1,13 +1,17 @@
 """TCU emulator node: one 100 Hz cycle = read CAN, estimate pressure, control slip, send CAN, log a row.
 
-The node is given its bus (any ``can.BusABC``), codec and the objects it runs; it knows nothing of the
-plant. The bench-only true-pressure frame is decoded for the log only: no estimator or controller ever
-sees it (``bench_pressure_bar`` is written to the log row and read nowhere else).
+The node is given, when it is built, everything it works with: its bus (any ``can.BusABC``; the bench may put
+a fault-injecting or logging wrapper in between), codec, the objects it runs, its estimators (a list of
+named ones, ``tcu_emulator.estimator``), the sink its log rows go to (``signal_columns.SignalSink``) and the
+stamp function for its frames' timestamps. It keeps no rows and knows nothing of the plant. The
+bench-only true-pressure frame is decoded for the log only: no estimator or controller ever sees it
+(``bench_pressure_bar`` is written to the log row and read nowhere else).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import can
 
@@ -15,6 +19,7 @@ from tcc_can import messages
 from tcc_can.e2e import STATES, VALID, E2EStateMachine, E2ESupervisionParams
 from tcc_can.enums import ObserverStatus, TccMode
 from tcu_emulator.diagnosis import STATE_CODES as DIAG_STATE_CODES
+from tcu_emulator.signal_columns import LUENBERGER, PUBLISHED, ROBUST, column_names, log_only_estimators
 
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
 KPH_PER_MPS = 3.6
@@ -25,11 +30,6 @@ MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
 MSG_TCC_COMMAND = messages.TCC_COMMAND
 MSG_OBSERVER = messages.OBSERVER
 
-SIGNAL_COLUMNS = ("t_s", "slip_rpm", "target_slip_rpm", "duty_pct", "pressure_true_bar", "pressure_est_bar",
-                  "pressure_pred_bar", "pressure_luen_bar", "pressure_demand_bar", "engine_speed_rpm",
-                  "turbine_speed_rpm", "engine_torque_est_nm", "vehicle_speed_kph", "gear", "mode",
-                  "inputs_valid", "late", "pressure_kf_bar", "e2e_speeds_state", "e2e_torque_state",
-                  "diag_ratio", "diag_state")
 E2E_STATE_CODES = {name: i for i, name in enumerate(STATES)}  # 0 NODATA, 1 INIT, 2 VALID, 3 INVALID
 SUPERVISED_MESSAGES = (MSG_SPEEDS, MSG_ENGINE_TORQUE)  # what control and estimation use
 
@@ -96,19 +96,27 @@ class CanInputs:
     torque_age_cycles: int = 10**6
 
 
-class TcuNode:
-    """The TCU application. ``cycle(t_s, late)`` runs one task period and returns the log row.
+def frames_carry_node_time(t_s: float) -> float:
+    """The default stamp: a frame's timestamp is the node time it is sent at (s)."""
+    return t_s
 
-    ``duty_schedule``: optional sequence of duties (%) sent one per cycle in identification mode instead
-    of the slip controller's output (then the last value is held).
-    ``observer`` / ``luenberger``: optional estimators with ``reset(slip_radps, pressure_bar)`` and
-    ``step(slip_radps, v, f_radps2) -> pressure_bar``.
+
+class TcuNode:
+    """The TCU application. ``cycle(t_s, late)`` runs one task period and hands its log row to ``signal_sink``.
+
+    ``estimators``: named estimators (``tcu_emulator.estimator.Estimator``), each with its own log column
+    ``pressure_<name>_bar``; ``est`` and ``luen`` are also sent on TCU_Observer (without ``est`` the frame
+    carries the predictor's estimate there, without ``luen`` 0). ``monitor``: an actuator monitor
+    (``diagnosis.ActuatorMonitor``) on the disturbance estimate (``disturbance_radps2``) of the estimator named
+    ``monitored``. ``duty_schedule``: optional sequence of duties (%) sent one per cycle in identification
+    mode instead of the slip controller's output (then the last value is held). ``stamp(t_s)``: the timestamp
+    (s) of a frame sent at node time ``t_s`` (s); by default the node time itself.
     """
 
     def __init__(self, bus: can.BusABC, codec, params: TcuParams, drivetrain, actuator_model, controller,
-                 predictor, target_slip_rpm, observer=None, luenberger=None, duty_schedule=None, kalman=None,
-                 frame_log: can.Listener | None = None, initial_pressure_error_bar: float = 0.0,
-                 pressure_loop=None, model_kind: str = "hammerstein", monitor=None):
+                 predictor, target_slip_rpm, signal_sink, estimators=(), duty_schedule=None,
+                 initial_pressure_error_bar: float = 0.0, pressure_loop=None, model_kind: str = "hammerstein",
+                 monitor=None, monitored: str | None = None, stamp=frames_carry_node_time):
         self.bus = bus
         self.params = params
         self.drivetrain = drivetrain
@@ -117,16 +125,25 @@ class TcuNode:
         self.pressure_loop = pressure_loop
         self.model_kind = model_kind  # which identified model (hammerstein | reduced) all estimators use
         self.predictor = predictor
-        self.observer = observer
-        self.luenberger = luenberger
-        self.kalman = kalman
-        self.monitor = monitor  # diagnosis.ActuatorMonitor on the Kalman disturbance estimate, optional
-        self._gear_scheduled = tuple(e for e in (observer, luenberger, kalman) if hasattr(e, "select"))
-        self.pressure_kf_bar = math.nan
+        self.estimators = tuple(estimators)
+        names = tuple(e.name for e in self.estimators)
+        self.columns = column_names(names)  # checks the names
+        # the estimates, one per estimator; a published one starts at what its frame signal carries (0)
+        self.estimates_bar = [0.0 if name in PUBLISHED else math.nan for name in names]
+        self._robust = names.index(ROBUST) if ROBUST in names else None
+        self._luenberger = names.index(LUENBERGER) if LUENBERGER in names else None
+        self._log_only = tuple(names.index(name) for name in log_only_estimators(names))
+        self.monitor = monitor
+        self._watch: tuple[Any, int] | None = None  # (monitor, index of the estimator it watches)
+        if monitor is not None:
+            if monitored not in names:
+                raise ValueError(f"the actuator monitor watches estimator {monitored!r}, which the TCU does not "
+                                 f"run (estimators: {', '.join(names) or 'none'})")
+            self._watch = (monitor, names.index(monitored))
         self.target_slip_rpm = target_slip_rpm
         self.duty_schedule = duty_schedule
-        self.frame_log = frame_log
         self.initial_pressure_error_bar = initial_pressure_error_bar
+        self.stamp = stamp
         if actuator_model is None and duty_schedule is None:
             raise ValueError("the TCU needs an actuator model unless it only plays a duty schedule")
         self.inverse_map = None if actuator_model is None else InverseStaticMap(
@@ -145,12 +162,21 @@ class TcuNode:
         self.duty_pct = 0.0
         self.mode = TccMode.OPEN
         self.estimating = False
-        self.k = 0
-        self.tx_frames = 0
-        self.fault_injector = None  # the bench may set one (hil.faults): faults on what this node sends
-        self.stamp_offset_s = 0.0  # added to node time for frame timestamps (epoch in real time)
-        self.rows: list[tuple] = []
-        self.pressure_est_bar = self.pressure_pred_bar = self.pressure_luen_bar = 0.0
+        self.k = 0  # cycles run
+        self.tx_frames = 0  # frames handed to the bus
+        self.pressure_pred_bar = 0.0
+        self._append_row = signal_sink.append
+        signal_sink.start(self.columns)  # last: a node that fails to build leaves no log behind
+
+    @property
+    def pressure_est_bar(self) -> float:
+        """The estimate TCU_Observer carries as PressureEst (bar): the robust observer's, else the predictor's."""
+        return self.pressure_pred_bar if self._robust is None else self.estimates_bar[self._robust]
+
+    @property
+    def pressure_luen_bar(self) -> float:
+        """PressureLuen on TCU_Observer (bar): the Luenberger observer's estimate, 0 without one."""
+        return 0.0 if self._luenberger is None else self.estimates_bar[self._luenberger]
 
     def e2e_summary(self) -> dict:
         """Per supervised message: TCU cycles spent in each E2E state, state changes, final state; and how
@@ -161,13 +187,11 @@ class TcuNode:
 
     # -- CAN in ---------------------------------------------------------------------------------
     def _drain_bus(self) -> None:
-        bus, receiver, inputs, log = self.bus, self.receiver, self.inputs, self.frame_log
+        bus, receiver, inputs = self.bus, self.receiver, self.inputs
         while True:
             msg = bus.recv(timeout=0.0)
             if msg is None:
                 return
-            if log is not None:
-                log(msg)
             decoded = receiver.decode(msg)
             if decoded is None:
                 continue
@@ -187,8 +211,7 @@ class TcuNode:
                 self.bench_pressure_bar = values["PressureTrue"]
 
     def _send(self, sender, values: dict, t_s: float) -> None:
-        self.tx_frames += sender.send(self.bus, values, t_s + self.stamp_offset_s, self.frame_log,
-                                      self.fault_injector, t_s)
+        self.tx_frames += sender.send(self.bus, values, self.stamp(t_s))
 
     @property
     def saturated_signals(self) -> int:
@@ -196,7 +219,7 @@ class TcuNode:
         return self.command_sender.saturated + self.observer_sender.saturated
 
     # -- one task period ------------------------------------------------------------------------
-    def cycle(self, t_s: float, late: bool = False, applied: tuple[float, int] | None = None) -> tuple:
+    def cycle(self, t_s: float, late: bool = False, applied: tuple[float, int] | None = None) -> None:
         """One task period at node time ``t_s`` (s). ``applied = (duty_pct, mode)`` (replay of a recording):
         the duty and mode the recorded TCU really commanded replace this TCU's own, so its estimators run on
         what the actuator got."""
@@ -242,57 +265,57 @@ class TcuNode:
             if self.pressure_loop is not None and self.estimating:
                 # estimate of the previous cycle: this cycle's needs this cycle's duty
                 setpoint = self.pressure_loop.step(demand, self.pressure_est_bar, p.cycle_s)
-            duty = self.inverse_map.duty_pct(setpoint)
+            inverse_map = self.inverse_map
+            assert inverse_map is not None  # slip control has the actuator model (checked when built)
+            duty = inverse_map.duty_pct(setpoint)
         duty = min(max(duty, p.duty_min_pct), p.duty_max_pct)
         if applied is not None:
             duty, self.mode = applied
         self.duty_pct = duty
 
         # estimators see only CAN inputs and the TCU's own duty; their design follows the CAN gear
+        estimators, estimates = self.estimators, self.estimates_bar
         if valid:
-            for est in self._gear_scheduled:
+            for est in estimators:
                 est.select(inputs.gear)
         if valid and not self.estimating and self.predictor is not None:
             self.predictor.reset(None, duty)
             start = self.initial_pressure_error_bar
-            for est in (self.observer, self.luenberger, self.kalman):
-                if est is not None:
-                    est.reset(slip_radps, start)
+            for est in estimators:
+                est.reset(slip_radps, start)
             self.estimating = True
         status = ObserverStatus.INPUT_INVALID if not valid else ObserverStatus.VALID
         if self.estimating:
             self.pressure_pred_bar = self.predictor.step(duty)  # needs only the TCU's own duty
             # the observers need slip, speeds and torque: while those are not E2E-VALID and fresh they hold
             # their estimate (published with ObserverStatus.INPUT_INVALID) and resume from it afterwards
-            if valid and (self.observer is not None or self.luenberger is not None):
+            if valid and estimators:
                 v = self.predictor.input_v  # this cycle's model input (after the play operator, if any)
                 f = self.drivetrain.known_slip_dynamics(w_e, w_t, inputs.engine_torque_est_nm, speed_mps,
                                                         max(inputs.gear, 1))
-                if self.observer is not None:
-                    self.pressure_est_bar = self.observer.step(slip_radps, v, f)
-                if self.luenberger is not None:
-                    self.pressure_luen_bar = self.luenberger.step(slip_radps, v, f)
-                if self.kalman is not None:
-                    self.pressure_kf_bar = self.kalman.step(slip_radps, v, f)
-                    if self.monitor is not None:
-                        self.monitor.step(t_s, inputs.gear, self.kalman.disturbance_radps2, slip_radps,
-                                          self.pressure_kf_bar)
-            if self.observer is None:
-                self.pressure_est_bar = self.pressure_pred_bar
+                for i, est in enumerate(estimators):
+                    estimates[i] = est.step(slip_radps, v, f)
+                watch = self._watch
+                if watch is not None:
+                    monitor, i = watch
+                    monitor.step(t_s, inputs.gear, estimators[i].disturbance_radps2, slip_radps, estimates[i])
         else:
             status = ObserverStatus.INIT
 
+        est_bar, pred_bar, luen_bar = self.pressure_est_bar, self.pressure_pred_bar, self.pressure_luen_bar
         self._send(self.command_sender, {"TccMode": self.mode, "TccDuty": duty, "TargetSlip": target}, t_s)
-        self._send(self.observer_sender, {"ObserverStatus": status, "PressureEst": self.pressure_est_bar,
-                                          "PressurePred": self.pressure_pred_bar,
-                                          "PressureLuen": self.pressure_luen_bar}, t_s)
-        row = (t_s, inputs.slip_rpm, target, duty, self.bench_pressure_bar, self.pressure_est_bar,
-               self.pressure_pred_bar, self.pressure_luen_bar, demand, inputs.engine_speed_rpm,
-               inputs.turbine_speed_rpm, inputs.engine_torque_est_nm, inputs.vehicle_speed_kph, inputs.gear,
-               self.mode, int(valid), int(late), self.pressure_kf_bar,
-               E2E_STATE_CODES[self.e2e[MSG_SPEEDS].state], E2E_STATE_CODES[self.e2e[MSG_ENGINE_TORQUE].state],
-               self.monitor.ratio if self.monitor is not None else math.nan,
-               DIAG_STATE_CODES[self.monitor.state] if self.monitor is not None else -1)
-        self.rows.append(row)
+        self._send(self.observer_sender, {"ObserverStatus": status, "PressureEst": est_bar,
+                                          "PressurePred": pred_bar, "PressureLuen": luen_bar}, t_s)
+        monitor = self.monitor
+        # the columns of signal_columns.signal_columns(), in order: head, TCU_Observer's estimates, middle,
+        # the log-only estimates, tail
+        self._append_row((t_s, inputs.slip_rpm, target, duty, self.bench_pressure_bar,
+                          est_bar, pred_bar, luen_bar,
+                          demand, inputs.engine_speed_rpm, inputs.turbine_speed_rpm, inputs.engine_torque_est_nm,
+                          inputs.vehicle_speed_kph, inputs.gear, self.mode, int(valid), int(late),
+                          *[estimates[i] for i in self._log_only],
+                          E2E_STATE_CODES[self.e2e[MSG_SPEEDS].state],
+                          E2E_STATE_CODES[self.e2e[MSG_ENGINE_TORQUE].state],
+                          monitor.ratio if monitor is not None else math.nan,
+                          DIAG_STATE_CODES[monitor.state] if monitor is not None else -1))
         self.k += 1
-        return row

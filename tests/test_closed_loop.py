@@ -7,8 +7,10 @@ from cantools.autosar.end_to_end import check_profile2_crc
 
 from hil.core.config import load_bench_config
 from hil.core.scenario import load_scenario, scenario_from_mapping
+from hil.core.signal_log import SignalStore
 from hil.engines.lockstep import run_lockstep
 from tcc_can.codec import DEFAULT_DBC_PATH, Codec
+from tcc_can.enums import TccMode
 
 CFG = load_bench_config()
 
@@ -72,13 +74,16 @@ def test_fail_safe_opens_clutch_without_plant_frames():
     from hil.core.tcu_assembly import build_tcu_node
     scenario = scenario_from_mapping({"name": "silent", "duration_s": 1.0}, "<test>")
     bus = can.Bus(interface="virtual", channel="silent-test", receive_own_messages=False)
+    store = SignalStore()
     try:
-        tcu = build_tcu_node(CFG, scenario, bus, Codec.from_dbc())
-        rows = [tcu.cycle(k * 0.01) for k in range(10)]
+        tcu = build_tcu_node(CFG, scenario, bus, Codec.from_dbc(), store)
+        for k in range(10):
+            tcu.cycle(k * 0.01)
     finally:
         bus.shutdown()
-    assert all(r[3] == 0.0 for r in rows)  # duty_pct
-    assert all(r[14] == 0 for r in rows)   # mode Open
+    signals = store.signals()
+    assert signals["t_s"].size == 10
+    assert (signals["duty_pct"] == 0.0).all() and (signals["mode"] == TccMode.OPEN).all()
 
 
 def test_estimates_do_not_depend_on_the_bench_truth_frame():

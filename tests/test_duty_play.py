@@ -140,10 +140,15 @@ def test_bad_play_width_in_the_model_file_is_named(play_result, tmp_path):
 
 
 class _SpyEstimator:
-    """Stands in for an observer: records the model input ``v`` it is given each cycle."""
+    """Stands in for the robust observer (``est``): records the model input ``v`` it is given each cycle."""
+
+    name = "est"
 
     def __init__(self) -> None:
         self.v: list[float] = []
+
+    def select(self, gear: int) -> None:
+        pass
 
     def reset(self, slip_radps: float, pressure_error_bar: float) -> None:
         self.v.clear()
@@ -164,7 +169,7 @@ def test_tcu_estimators_get_the_played_input(play_result):
     spy = _SpyEstimator()
     scenario = scenario_from_mapping({"name": "play", "duration_s": 3.0, "gear": 3,
                                       "target_slip_rpm": [[0, 60], [1.5, 60], [1.51, 40]]}, "<test>")
-    signals = run_lockstep(load_bench_config(), scenario, None, model=model, observers=(spy, None, None)).signals
+    signals = run_lockstep(load_bench_config(), scenario, None, model=model, estimators=[spy]).signals
     duty = signals["duty_pct"][-len(spy.v):]
     expected = model.nonlinearity_array(play_array(duty, model.hammerstein_play_halfwidth_pct))
     np.testing.assert_allclose(spy.v, expected, rtol=0, atol=1e-9)

@@ -1,9 +1,14 @@
 """Fault injection on the bench wire and the TCU's E2E supervision reacting to it (lockstep, simulated clock)."""
+import collections
+
+import can
 import numpy as np
 import pytest
+from cantools.autosar.end_to_end import check_profile2_crc
 
 from hil.core.config import ConfigError, load_bench_config
-from hil.core.faults import Fault, FaultInjector
+from hil.core.faults import Fault, FaultInjectingBus, frames_dropped, injected_faults
+from hil.core.frame_clock import FrameClock
 from hil.core.scenario import scenario_from_mapping
 from hil.engines.lockstep import run_lockstep
 from tcc_can import e2e
@@ -16,17 +21,39 @@ CFG = load_bench_config()
 VALUES = {"SlipSpeed": 10.0, "EngineSpeed": 1000.0, "TurbineSpeed": 990.0}
 
 
+class WireBus(can.BusABC):
+    """A fake bus, as cantools' tests make one: what is sent lands in ``sent``; ``recv`` serves ``incoming``."""
+
+    def __init__(self):
+        self.sent: list[can.Message] = []
+        self.incoming: collections.deque = collections.deque()
+        self.channel_info = "wire"
+        super().__init__(channel="wire")
+
+    def send(self, msg, timeout=None):
+        self.sent.append(msg)
+
+    def _recv_internal(self, timeout):
+        return (self.incoming.popleft() if self.incoming else None), True
+
+
 def wire(kind, n_frames=4, every_n=1):
-    """Send ``n_frames`` PT_Speeds frames at t = 0, 0.01, ... through a fault active from t = 0.015 s; return
-    the receiver's check status per frame slot (what the TCU's state machine is fed)."""
-    injector = FaultInjector((Fault("PT_Speeds", kind, 0.015, 1.0, every_n),), CODEC)
+    """Send ``n_frames`` PT_Speeds frames at t = 0, 0.01, ... through a FaultInjectingBus with a fault active
+    from t = 0.015 s; return the receiver's check status per frame slot (what the TCU's state machine is fed),
+    the fault bus and the receiver."""
+    clock = FrameClock()
+    inner = WireBus()
+    bus = FaultInjectingBus(inner, (Fault("PT_Speeds", kind, 0.015, 1.0, every_n),), CODEC, clock)
     sender, receiver = CODEC.sender("PT_Speeds"), CODEC.receiver(["PT_Speeds"])
     statuses = []
     for k in range(n_frames):
-        for frame in injector.apply("PT_Speeds", sender.build(VALUES), 0.01 * k):
+        seen = len(inner.sent)
+        sender.send(bus, VALUES, clock(0.01 * k))
+        for frame in inner.sent[seen:]:
             receiver.decode(frame)
         statuses.append(receiver.take_status("PT_Speeds"))
-    return statuses, injector, receiver
+    bus.shutdown()
+    return statuses, bus, receiver
 
 
 @pytest.mark.parametrize("kind, status, reason", [
@@ -43,6 +70,46 @@ def test_each_fault_kind_reaches_the_receiver_as_its_e2e_status(kind, status, re
     assert injector.injected == {f"PT_Speeds:{kind}": 2}
     if reason is not None:
         assert receiver.stats.rejected_by_reason[reason] >= 1
+
+
+def test_the_fault_bus_puts_on_the_wire_what_the_fault_leaves_and_the_counter_runs_on():
+    """A drop in [0.015, 0.035) s: the frames of 0.02 and 0.03 s never reach the wire, the next one carries
+    counter 4 (the sender counted the lost ones); frames of other messages and received ones pass as they are."""
+    clock = FrameClock()
+    inner = WireBus()
+    bus = FaultInjectingBus(inner, (Fault("PT_Speeds", "drop", 0.015, 0.035),), CODEC, clock)
+    speeds, command = CODEC.sender("PT_Speeds"), CODEC.sender("TCU_TccCommand")
+    for k in range(5):
+        speeds.send(bus, VALUES, clock(0.01 * k))
+        command.send(bus, {"TccMode": 1, "TccDuty": 60.0, "TargetSlip": 80.0}, clock(0.01 * k))
+    on_wire = [(m.timestamp, m.data[1] & 0x0F) for m in inner.sent if m.arbitration_id == CODEC.spec("PT_Speeds").frame_id]
+    assert on_wire == [(0.0, 0), (0.01, 1), (0.04, 4)]
+    assert sum(m.arbitration_id == CODEC.spec("TCU_TccCommand").frame_id for m in inner.sent) == 5
+    assert bus.injected == {"PT_Speeds:drop": 2} and bus.dropped == 2
+    assert injected_faults(bus, inner) == {"PT_Speeds:drop": 2} and frames_dropped(bus, inner) == 2
+    received = can.Message(arbitration_id=0x123, data=b"\x01", timestamp=7.0)
+    inner.incoming.append(received)
+    assert bus.recv(timeout=0.0) is received and bus.recv(timeout=0.0) is None
+    bus.shutdown()
+    assert inner._is_shutdown  # the wrapper shuts down what it wraps
+
+
+def test_the_can_log_holds_the_wire_faulty_frames_included(tmp_path):
+    """The TCU's own frames in can.blf are those on the wire: none in a drop window, a bad CRC where one
+    was corrupted (every other command frame in 1.0-1.2 s: 10 frames)."""
+    scenario = scenario_from_mapping({"name": "tcu-faults", "duration_s": 2.0, "faults": [
+        {"message": "TCU_TccCommand", "kind": "drop", "from_s": 0.5, "to_s": 0.8},
+        {"message": "TCU_TccCommand", "kind": "corrupt_crc", "from_s": 1.0, "to_s": 1.2, "every_n": 2}]}, "<test>")
+    summary = run_lockstep(CFG, scenario, str(tmp_path)).summary
+    spec = CODEC.spec("TCU_TccCommand")
+    commands = [m for m in can.BLFReader(str(tmp_path / "can.blf")) if m.arbitration_id == spec.frame_id]
+    times = np.array([m.timestamp for m in commands])
+    assert len(commands) == 200 - 30 and not ((times > 0.5 - 1e-6) & (times < 0.8 - 1e-6)).any()
+    bad = [round(m.timestamp, 2) for m in commands
+           if not check_profile2_crc(m.data, spec.data_ids[m.data[1] & 0x0F])]
+    assert bad == [round(1.0 + 0.02 * i, 2) for i in range(10)]
+    assert summary["faults_injected"] == {"TCU_TccCommand:corrupt_crc": 10, "TCU_TccCommand:drop": 30}
+    assert summary["frames"]["tx"] == 5 * 200 + 3 - 30  # 5 messages a cycle, the plant's first 3, minus drops
 
 
 def test_every_n_affects_every_nth_frame_in_the_window():

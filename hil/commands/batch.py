@@ -27,7 +27,7 @@ import os
 from hil.core import recorder
 from hil.core.checks import bench_checks, evaluate
 from hil.core.config import ConfigError, load_bench_config, read_yaml, with_overrides
-from hil.core.faults import fault_injector
+from hil.core.faults import check_faults
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
@@ -88,7 +88,7 @@ def _prepare(config_path: str | None, plan_path: str, job: dict):
     scenario = dataclasses.replace(scenario, variations=tuple(scenario.variations) + tuple(job["variations"]),
                                    duration_s=job["duration_s"] or scenario.duration_s)
     scenario_plant_params(cfg, scenario)  # unknown variations fail here, before any run
-    fault_injector(scenario, Codec.from_dbc())
+    check_faults(scenario, Codec.from_dbc())
     return cfg, scenario
 
 

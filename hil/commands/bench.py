@@ -21,6 +21,7 @@ from hil.core import recorder
 from hil.core.config import load_bench_config
 from hil.core.plant_assembly import build_plant_node
 from hil.core.scenario import load_scenario
+from hil.core.signal_log import SignalStore
 from hil.core.tcu_assembly import build_tcu_node
 from hil.engines.lockstep import run_lockstep
 from plant_sim.actuator_stepper import ActuatorStepper
@@ -75,7 +76,7 @@ def bench_components(cfg, calls: int, repeats: int) -> dict:
             stepper.step(t[0], 65.0)
 
         out["actuator_step_1ms_us"] = _per_call_us(actuator_step, calls, repeats)
-        tcu = build_tcu_node(cfg, scenario, tcu_bus, codec)
+        tcu = build_tcu_node(cfg, scenario, tcu_bus, codec, SignalStore())  # rows kept, as in a study's run
         n_cycles, per_cycle, k = max(10, calls // 10), [], 0
         for _ in range(repeats):
             total = 0.0

@@ -89,8 +89,8 @@ def record_over_bus(cfg, schedule: np.ndarray, scenario) -> tuple[np.ndarray, np
 
     scenario = with_duration(scenario, len(schedule) * cfg.tcu.cycle_s)
     result = run_lockstep(cfg, scenario, None, duty_schedule=[float(d) for d in schedule], write_files=False)
-    rows = np.asarray(result.tcu.rows, dtype=float)
-    return rows[:, 0], rows[:, 3], rows[:, 4]
+    signals = result.signals
+    return signals["t_s"], signals["duty_pct"], signals["pressure_true_bar"]
 
 
 def run_identify(args) -> int:

@@ -1,7 +1,8 @@
 """Fault injection on the bench's CAN wire: what a node sends can be dropped or corrupted in a time window.
 
-A scenario lists faults (``faults:``); every node passes each frame it sends through the injector, which
-returns the frames that really go on the bus (and into ``can.blf``, so the log shows the wire, faults
+A scenario lists faults (``faults:``); the bench puts a :class:`FaultInjectingBus` (a ``can.BusABC``) between
+each node and its bus, which passes every frame the node sends through the faults of its message and sends
+on what really goes on the wire (a CAN log beneath it, ``recorder.LoggedBus``, holds the wire's frames, faults
 included). The sender's alive counter keeps running under a dropped frame, as in a real ECU whose frame is
 lost. Kinds (what the receiver's E2E check then sees):
 
@@ -12,7 +13,9 @@ lost. Kinds (what the receiver's E2E check then sees):
     skip_counter  the counter is 4 ahead (CRC recomputed, it is valid)   -> WRONGSEQUENCE where it jumps:
                   at the first affected frame and at the next one sent normally (with every_n > 1: each)
 
-``every_n``: only every n-th frame of the message inside ``[from_s, to_s)`` (1: all of them).
+``every_n``: only every n-th frame of the message inside ``[from_s, to_s)`` (1: all of them). Windows are in
+node time (the scenario's clock): the bus reads the node time of the frame in flight from the node's
+``frame_clock.FrameClock``.
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ import can
 from cantools.autosar.end_to_end import apply_profile2_crc
 
 from hil.core.config_loader import ConfigError
+from hil.core.frame_clock import FrameClock
 
 FAULT_KINDS = ("drop", "corrupt_crc", "wrong_dlc", "repeat_frame", "skip_counter")
 TIME_TOLERANCE_S = 1e-6
@@ -81,7 +85,8 @@ def faults_from_list(data, source: str) -> tuple[Fault, ...]:
 
 
 class FaultInjector:
-    """Applies the faults of the messages one node sends. ``apply(name, msg, t_s)`` -> frames to send."""
+    """The faults of a scenario on single frames: ``apply(name, msg, t_s)`` -> the frames to send instead of
+    ``msg`` (DBC message ``name``, sent at node time ``t_s``): ``(msg,)``, a corrupted copy, or none."""
 
     def __init__(self, faults: tuple[Fault, ...], codec, source: str = "scenario"):
         known = set(codec.specs)
@@ -135,11 +140,70 @@ class FaultInjector:
             if spec.data_ids is not None:
                 counter = ((data[1] & 0x0F) + SKIP_COUNTER_BY) % 16
                 data[1] = (data[1] & 0xF0) | counter
-                data = bytearray(apply_profile2_crc(bytes(data), spec.data_ids[counter]))
+                protected = apply_profile2_crc(bytes(data), spec.data_ids[counter])
+                if protected is not None:  # cantools: None only for a payload too short for profile 2
+                    data = bytearray(protected)
         return (can.Message(arbitration_id=msg.arbitration_id, data=bytes(data), is_extended_id=msg.is_extended_id,
                             timestamp=msg.timestamp),)
 
 
-def fault_injector(scenario, codec) -> FaultInjector | None:
-    """The scenario's faults (``faults:``) as an injector, or None; each node applies those of what it sends."""
-    return FaultInjector(scenario.faults, codec, scenario.source) if scenario.faults else None
+def check_faults(scenario, codec) -> None:
+    """Refuse a scenario whose faults name a message the DBC lacks (``ConfigError`` naming ``faults[i]``)."""
+    FaultInjector(scenario.faults, codec, scenario.source)
+
+
+class FaultInjectingBus(can.BusABC):
+    """A node's bus behind the scenario's faults: ``send`` puts on ``bus`` what the faults of the frame's
+    message leave of it at the node time of the frame (``clock.node_time_s``); receiving passes through.
+    ``injected``: ``"MESSAGE:kind" -> frames`` affected; ``dropped``: frames not sent. Shutting it down shuts
+    down the bus it wraps."""
+
+    def __init__(self, bus: can.BusABC, faults: tuple[Fault, ...], codec, clock: FrameClock,
+                 source: str = "scenario"):
+        self.bus = bus
+        self.clock = clock
+        self.injector = FaultInjector(faults, codec, source)
+        self._names = {spec.frame_id: name for name, spec in codec.specs.items()}
+        self.dropped = 0
+        self.channel_info = f"{bus.channel_info} (with faults)"
+        super().__init__(channel=bus.channel_info)
+
+    @property
+    def injected(self) -> Counter:
+        return self.injector.injected
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        name = self._names.get(msg.arbitration_id)
+        frames = (msg,) if name is None else self.injector.apply(name, msg, self.clock.node_time_s)
+        if not frames:
+            self.dropped += 1
+        for frame in frames:
+            self.bus.send(frame, timeout)
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        return self.bus.recv(timeout), True
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        self.bus.shutdown()
+
+
+def with_faults(bus: can.BusABC, scenario, codec, clock: FrameClock) -> can.BusABC:
+    """``bus`` behind the scenario's faults (a :class:`FaultInjectingBus`), or ``bus`` itself if it has none."""
+    if not scenario.faults:
+        return bus
+    return FaultInjectingBus(bus, scenario.faults, codec, clock, scenario.source)
+
+
+def injected_faults(*buses: can.BusABC) -> dict:
+    """``{"MESSAGE:kind": frames}`` the buses' faults affected (empty without faults), keys sorted."""
+    total: Counter = Counter()
+    for bus in buses:
+        if isinstance(bus, FaultInjectingBus):
+            total.update(bus.injected)
+    return dict(sorted(total.items()))
+
+
+def frames_dropped(*buses: can.BusABC) -> int:
+    """Frames the buses' ``drop`` faults kept off the wire."""
+    return sum(bus.dropped for bus in buses if isinstance(bus, FaultInjectingBus))

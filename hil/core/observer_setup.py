@@ -26,6 +26,7 @@ from tcu_emulator.observer_design import (
     UncertaintyRanges,
     design_observer,
 )
+from tcu_emulator.signal_columns import KALMAN, LUENBERGER, ROBUST
 
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
 
@@ -97,16 +98,18 @@ def observer_designs(cfg: TcuSideConfig, model, design_file: str | None = None) 
 
 
 def build_observers(cfg: TcuSideConfig, model, design_file: str | None = None,
-                    designs: dict[int, ObserverDesign] | None = None):
-    """(robust, Luenberger, Kalman) estimators, each scheduled by the CAN gear over one design per gear;
-    the Luenberger observer is the same design with eta = 0. ``designs``: as :func:`observer_designs`
-    (computed if not given); the Kalman designs come from ``design_file`` if given."""
+                    designs: dict[int, ObserverDesign] | None = None) -> list[GearScheduledObserver]:
+    """The TCU's estimators, named (``signal_columns``): robust ``est``, Luenberger ``luen``, Kalman ``kf``;
+    each scheduled by the CAN gear over one design per gear; the Luenberger observer is the same design with
+    eta = 0. ``designs``: as :func:`observer_designs` (computed if not given); the Kalman designs come from
+    ``design_file`` if given. A further estimator is one more entry here (its log column comes by itself)."""
     designs = designs or observer_designs(cfg, model, design_file)
     dt = cfg.tcu.cycle_s
-    robust = GearScheduledObserver({g: RobustObserver(d, dt) for g, d in designs.items()})
-    luenberger = GearScheduledObserver({g: RobustObserver(d, dt, eta_override=0.0) for g, d in designs.items()})
+    robust = GearScheduledObserver(ROBUST, {g: RobustObserver(d, dt) for g, d in designs.items()})
+    luenberger = GearScheduledObserver(LUENBERGER, {g: RobustObserver(d, dt, eta_override=0.0)
+                                                    for g, d in designs.items()})
     kalman = build_kalman(read_kalman(design_file) if design_file else kalman_designs(cfg, designs))
-    return robust, luenberger, kalman
+    return [robust, luenberger, kalman]
 
 
 def build_monitor(cfg: TcuSideConfig, designs: dict[int, ObserverDesign]) -> ActuatorMonitor:
@@ -122,4 +125,4 @@ def kalman_designs(cfg: TcuSideConfig, observer_designs: dict[int, ObserverDesig
 
 
 def build_kalman(designs: dict[int, KalmanDesign]) -> GearScheduledObserver:
-    return GearScheduledObserver({g: DisturbanceKalman(d) for g, d in designs.items()})
+    return GearScheduledObserver(KALMAN, {g: DisturbanceKalman(d) for g, d in designs.items()})

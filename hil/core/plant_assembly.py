@@ -2,10 +2,9 @@
 from __future__ import annotations
 
 from hil.core.config import BenchConfig, ConfigError, apply_variation, build
-from hil.core.faults import fault_injector
 from hil.core.scenario import Scenario
 from plant_sim.model import Plant, PlantInputs, PlantParams
-from plant_sim.node import PlantNode
+from plant_sim.node import PlantNode, PlantNodeParams, frames_carry_node_time
 
 
 def scenario_plant_params(cfg: BenchConfig, scenario: Scenario) -> PlantParams:
@@ -21,7 +20,10 @@ def scenario_plant_params(cfg: BenchConfig, scenario: Scenario) -> PlantParams:
     return params
 
 
-def build_plant_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log=None) -> PlantNode:
+def build_plant_node(cfg: BenchConfig, scenario: Scenario, bus, codec, stamp=frames_carry_node_time,
+                     node_params: PlantNodeParams | None = None) -> PlantNode:
+    """The plant node on ``bus`` (the bench's, with any fault-injecting wrapper already on it), its frames
+    stamped by ``stamp``; ``node_params`` replace the config's ``plant_node``."""
     params = scenario_plant_params(cfg, scenario)
     throttle, grade = scenario.throttle(), scenario.grade()
     gear = scenario.gear
@@ -31,6 +33,4 @@ def build_plant_node(cfg: BenchConfig, scenario: Scenario, bus, codec, frame_log
     def environment(t_s: float):
         return throttle(t_s), grade(t_s), gear
 
-    node = PlantNode(bus, codec, plant, environment, cfg.plant_node, frame_log=frame_log)
-    node.fault_injector = fault_injector(scenario, codec)
-    return node
+    return PlantNode(bus, codec, plant, environment, node_params or cfg.plant_node, stamp=stamp)

@@ -1,4 +1,7 @@
-"""Run directory: ``signals.csv`` (one row per TCU cycle), ``can.blf`` (python-can writer), ``summary.json``."""
+"""Run directory: ``can.blf`` (python-can writer), ``signals.csv`` read back, ``summary.json`` written.
+
+``signals.csv`` itself (one row per TCU cycle) is written as the run goes by ``hil.core.signal_log``.
+"""
 from __future__ import annotations
 
 import csv
@@ -9,62 +12,57 @@ import os
 import can
 import numpy as np
 
-from tcu_emulator.node import SIGNAL_COLUMNS
-
 CAN_LOG_FILE = "can.blf"
 
 
 class CanLog(can.Listener):
     """The bench's CAN log: python-can's writer for the file's extension (BLF, ASC, candump .log...).
 
-    The bench is one bus, logged as channel 1: a transport's channel name (a virtual channel, a
-    python-can-remote URL) is dropped, since BLF would read trailing digits of it as a channel number.
+    The file is opened with the first frame, so a bench that fails to build leaves none behind. The bench
+    is one bus, logged as channel 1: a transport's channel name (a virtual channel, a python-can-remote URL)
+    is dropped, since BLF would read trailing digits of it as a channel number.
     """
 
     def __init__(self, path: str):
         self.path = path
-        self.writer = can.Logger(path)
+        self.writer: can.Listener | None = None
 
     def on_message_received(self, msg: can.Message) -> None:
+        if self.writer is None:
+            self.writer = can.Logger(self.path)
         msg.channel = None
         self.writer.on_message_received(msg)
 
     def stop(self) -> None:
-        self.writer.stop()
+        if self.writer is not None:
+            self.writer.stop()
 
 
-def _csv_row(row: tuple) -> list:
-    return ["" if isinstance(v, float) and math.isnan(v) else (f"{v:.6g}" if isinstance(v, float) else v)
-            for v in row]
+class LoggedBus(can.BusABC):
+    """A node's bus with its CAN log on it: every frame the node receives or sends goes to ``log`` (a
+    ``can.Listener``), in the order they cross; the frames a node sends are logged as they leave for the
+    wire, behind any fault-injecting bus (``hil.core.faults``), so the log holds the wire's frames.
+    Shutting it down shuts down the bus it wraps."""
 
+    def __init__(self, bus: can.BusABC, log: can.Listener):
+        self.bus = bus
+        self.log = log
+        self.channel_info = f"{bus.channel_info} (logged)"
+        super().__init__(channel=bus.channel_info)
 
-def write_signals_csv(path: str, rows: list[tuple], columns=SIGNAL_COLUMNS) -> None:
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(columns)
-        for row in rows:
-            writer.writerow(_csv_row(row))
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        self.bus.send(msg, timeout)
+        self.log(msg)
 
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        msg = self.bus.recv(timeout)
+        if msg is not None:
+            self.log(msg)
+        return msg, True
 
-class SignalLog:
-    """``signals.csv`` written as the run goes: ``flush(rows)`` appends the rows not yet written, so a run
-    that is killed keeps everything up to its last flush."""
-
-    def __init__(self, path: str, columns=SIGNAL_COLUMNS):
-        self._fh = open(path, "w", newline="", encoding="utf-8")
-        self._writer = csv.writer(self._fh)
-        self._writer.writerow(columns)
-        self.written = 0
-
-    def flush(self, rows: list[tuple]) -> None:
-        for row in rows[self.written:]:
-            self._writer.writerow(_csv_row(row))
-        self.written = len(rows)
-        self._fh.flush()
-
-    def close(self, rows: list[tuple]) -> None:
-        self.flush(rows)
-        self._fh.close()
+    def shutdown(self) -> None:
+        super().shutdown()
+        self.bus.shutdown()
 
 
 def read_signals_csv(path: str) -> dict[str, np.ndarray]:

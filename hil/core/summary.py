@@ -21,12 +21,6 @@ SUMMARY_KEYS = ("scenario", "mode", "bus", "duration_s", "cycles", "pressure_err
                 "incomplete", "replay")
 
 
-def injected_faults(*nodes) -> dict:
-    """``{"MESSAGE:kind": frames}`` the nodes' fault injectors affected (empty without faults)."""
-    return merge_counts(*(node.fault_injector.injected for node in nodes
-                          if getattr(node, "fault_injector", None) is not None))
-
-
 def merge_counts(*counts: dict) -> dict:
     """Sum of ``{key: count}`` mappings, keys sorted."""
     total: dict = {}

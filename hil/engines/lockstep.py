@@ -7,7 +7,6 @@ next 10 ms. Deterministic and as fast as the CPU allows.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import os
 import uuid
 
@@ -16,48 +15,55 @@ import numpy as np
 from hil.core import recorder
 from hil.core.bus import open_bus
 from hil.core.config import BenchConfig, BusConfig
+from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
+from hil.core.frame_clock import FrameClock
 from hil.core.plant_assembly import build_plant_node
-from hil.core.summary import PlantFacts, RunFacts, build_summary, injected_faults
+from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink, SignalStore
+from hil.core.summary import PlantFacts, RunFacts, build_summary
 from hil.core.tcu_assembly import build_tcu_node
 from tcc_can.codec import Codec
-from tcu_emulator.node import SIGNAL_COLUMNS
 from tcu_emulator.scheduler import PeriodicScheduler, SimClock, period_statistics_us
 
 
 class LockstepResult:
-    def __init__(self, summary: dict, tcu, plant_node):
+    """A lockstep run: its ``summary`` (summary.json), the two nodes, and ``signals``: the TCU's log by
+    ``signals.csv`` column name, one value per cycle (from the in-memory store when the run wrote no files,
+    else read back from the ``signals.csv`` it wrote)."""
+
+    def __init__(self, summary: dict, tcu, plant_node, signals: dict[str, np.ndarray]):
         self.summary = summary
         self.tcu = tcu
         self.plant_node = plant_node
-
-    @functools.cached_property
-    def signals(self) -> dict[str, np.ndarray]:
-        """The run's signals by ``signals.csv`` column name, one value per TCU cycle."""
-        rows = np.asarray(self.tcu.rows, dtype=float).reshape(-1, len(SIGNAL_COLUMNS))
-        return {name: rows[:, i] for i, name in enumerate(SIGNAL_COLUMNS)}
+        self.signals = signals
 
 
 def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec | None = None,
-                 duty_schedule=None, model=None, observers=None, plant_bench_frame: bool | None = None,
+                 duty_schedule=None, model=None, estimators=None, plant_bench_frame: bool | None = None,
                  write_files: bool = True) -> LockstepResult:
-    """Run ``scenario`` in lockstep; write the run directory when ``out_dir`` is given."""
+    """Run ``scenario`` in lockstep; write the run directory when ``out_dir`` is given (``signals.csv`` and
+    ``can.blf`` stream as the run goes), else keep the signals in memory (``signal_log.SignalStore``)."""
     codec = codec or Codec.from_dbc()
+    check_faults(scenario, codec)  # before any bus is opened
     channel = f"lockstep-{uuid.uuid4().hex[:12]}"
     bus_cfg = BusConfig(interface="virtual", channel=channel)
-    if out_dir and write_files:
-        os.makedirs(out_dir, exist_ok=True)
-    plant_bus = open_bus(bus_cfg, lockstep=True)
+    run_dir = out_dir if write_files else None
+    if run_dir:
+        os.makedirs(run_dir, exist_ok=True)
+    plant_clock, tcu_clock = FrameClock(), FrameClock()  # frames carry simulated time, from 0
+    can_log = recorder.CanLog(os.path.join(run_dir, recorder.CAN_LOG_FILE)) if run_dir else None
+    sink = CsvSignalSink(os.path.join(run_dir, SIGNALS_FILE)) if run_dir else SignalStore()
+    plant_bus = with_faults(open_bus(bus_cfg, lockstep=True), scenario, codec, plant_clock)
     tcu_bus = open_bus(bus_cfg, lockstep=True)
-    writer = None
+    if can_log is not None:
+        tcu_bus = recorder.LoggedBus(tcu_bus, can_log)
+    tcu_bus = with_faults(tcu_bus, scenario, codec, tcu_clock)
     try:
         clock = SimClock(0.0)
-        plant_node = build_plant_node(cfg, scenario, plant_bus, codec)
-        if plant_bench_frame is not None:
-            plant_node.params = dataclasses.replace(plant_node.params, publish_bench_frame=plant_bench_frame)
-        tcu = build_tcu_node(cfg, scenario, tcu_bus, codec, duty_schedule=duty_schedule,
-                             model=model, observers=observers)
-        if out_dir and write_files:  # the log is opened only once both nodes stand
-            writer = tcu.frame_log = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
+        node_params = cfg.plant_node if plant_bench_frame is None else dataclasses.replace(
+            cfg.plant_node, publish_bench_frame=plant_bench_frame)
+        plant_node = build_plant_node(cfg, scenario, plant_bus, codec, stamp=plant_clock, node_params=node_params)
+        tcu = build_tcu_node(cfg, scenario, tcu_bus, codec, sink, stamp=tcu_clock, duty_schedule=duty_schedule,
+                             model=model, estimators=estimators)
         period = cfg.tcu.cycle_s
         if abs(cfg.plant_node.period_s - period) > 1e-12:
             raise ValueError("lockstep needs plant_node.period_s == tcu.cycle_s")
@@ -75,31 +81,28 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
         except KeyboardInterrupt:  # keep what was computed: write the run directory, then report
             interrupted = True
     finally:
-        if writer is not None:
-            writer.stop()
+        sink.close()
+        if can_log is not None:
+            can_log.stop()
         plant_bus.shutdown()
         tcu_bus.shutdown()
+    # the figures are the file's when there is one, as hil report's
+    signals = sink.signals() if isinstance(sink, SignalStore) else recorder.read_signals_csv(sink.path)
     task_timing = {"period_us": period_statistics_us(scheduler.periods_us),
                    "deadline_misses": scheduler.deadline_misses, "clock": "simulated"}
-    duration_s = round(len(tcu.rows) * period, 6) if interrupted else scenario.duration_s
-    result = LockstepResult({}, tcu, plant_node)
-    if out_dir and write_files:
-        signals_path = os.path.join(out_dir, "signals.csv")
-        recorder.write_signals_csv(signals_path, tcu.rows)
-        signals = recorder.read_signals_csv(signals_path)  # the figures are the file's, as hil report's
-    else:
-        signals = result.signals
+    duration_s = round(tcu.k * period, 6) if interrupted else scenario.duration_s
     facts = RunFacts(scenario=scenario.name, mode="lockstep", bus=f"virtual:{channel}", duration_s=duration_s,
                      timing=task_timing,
-                     frames=recorder.frame_statistics(tcu.tx_frames + plant_node.tx_frames,
+                     frames=recorder.frame_statistics(tcu.tx_frames + plant_node.tx_frames
+                                                      - frames_dropped(tcu_bus, plant_bus),
                                                       [tcu.receiver.stats, plant_node.receiver.stats],
                                                       tcu.saturated_signals + plant_node.saturated_signals),
                      e2e=tcu.e2e_summary(), diagnosis=tcu.monitor.summary() if tcu.monitor is not None else None,
-                     faults_injected=injected_faults(plant_node, tcu), interrupted=interrupted,
+                     faults_injected=injected_faults(plant_bus, tcu_bus), interrupted=interrupted,
                      expected_cycles=n_cycles, plant=PlantFacts(ticks=int(round(plant_node.plant.t_s / period))))
-    result.summary = build_summary(facts, signals)
-    if out_dir and write_files:
-        recorder.write_json(os.path.join(out_dir, "summary.json"), result.summary)
+    summary = build_summary(facts, signals)
+    if run_dir:
+        recorder.write_json(os.path.join(run_dir, "summary.json"), summary)
     if interrupted:
         raise KeyboardInterrupt
-    return result
+    return LockstepResult(summary, tcu, plant_node, signals)

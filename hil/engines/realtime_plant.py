@@ -3,15 +3,15 @@ from __future__ import annotations
 
 import os
 import signal
-import time
 
 import can
 
 from hil.core import recorder
 from hil.core.bus import open_bus
 from hil.core.config import BenchConfig, BusConfig
+from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
+from hil.core.frame_clock import FrameClock
 from hil.core.plant_assembly import build_plant_node
-from hil.core.summary import injected_faults
 from hil.engines.stop import StopRequest
 from tcc_can.codec import Codec
 from tcu_emulator.scheduler import PeriodicScheduler, RealClock, period_statistics_us
@@ -28,8 +28,14 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     command arrives, so a TCU started a moment later meets the scenario's initial condition.
     """
     codec = Codec.from_dbc()
-    bus = open_bus(bus_cfg)
-    node = build_plant_node(cfg, scenario, bus, codec)
+    check_faults(scenario, codec)  # before the bus is opened
+    frame_clock = FrameClock(wall_clock=True)  # frames carry the wall-clock time they are sent at
+    bus = with_faults(open_bus(bus_cfg), scenario, codec, frame_clock)
+    try:
+        node = build_plant_node(cfg, scenario, bus, codec, stamp=frame_clock)
+    except BaseException:
+        bus.shutdown()
+        raise
     if out_dir:
         os.makedirs(out_dir, exist_ok=True)
         open(os.path.join(out_dir, PLANT_READY_FILE), "w").close()  # tells 'hil run' the plant is on the bus
@@ -45,7 +51,6 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     try:
         while clock.now() - t0 < duration_s and not stop.requested:
             timing = scheduler.wait_next()
-            node.stamp_offset_s = time.time() - sim_t  # frames carry the wall-clock time they are sent at
             if not started:
                 node.receive_commands(sim_t)
                 started = node.last_command_s > -1.0
@@ -66,8 +71,8 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
             bus.shutdown()
         except (can.CanError, OSError):
             pass
-    result = {"ticks": ticks, "sim_time_s": sim_t, "tx": node.tx_frames, "failure": failure,
-              "saturated": node.saturated_signals, "faults_injected": injected_faults(node),
+    result = {"ticks": ticks, "sim_time_s": sim_t, "tx": node.tx_frames - frames_dropped(bus), "failure": failure,
+              "saturated": node.saturated_signals, "faults_injected": injected_faults(bus),
               "receive": {"accepted": node.receiver.stats.accepted, "lost": node.receiver.stats.lost,
                           "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason)},
               "timing": {"period_us": period_statistics_us(scheduler.periods_us),

@@ -3,13 +3,15 @@ from __future__ import annotations
 
 import os
 import signal
-import time
 
 import can
 
 from hil.core import recorder
 from hil.core.bus import open_bus
-from hil.core.summary import error_summary, injected_faults
+from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
+from hil.core.frame_clock import FrameClock
+from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink
+from hil.core.summary import error_summary
 from hil.core.tcu_assembly import build_tcu_node
 from hil.core.tcu_config import BusConfig, TcuSideConfig
 from hil.engines.stop import StopRequest
@@ -23,16 +25,18 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
                      observer_design_file: str | None = None) -> dict:
     """``hil tcu``: the 100 Hz task in real time for ``duration_s``; writes signals.csv, can.blf, tcu.json."""
     codec = Codec.from_dbc()
+    check_faults(scenario, codec)  # before the bus is opened
     os.makedirs(out_dir, exist_ok=True)
-    bus = open_bus(bus_cfg)
+    frame_clock = FrameClock(wall_clock=True)  # frames carry the wall-clock time they are sent at
+    can_log = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
+    sink = CsvSignalSink(os.path.join(out_dir, SIGNALS_FILE))  # flushed at least once a second
+    bus = with_faults(recorder.LoggedBus(open_bus(bus_cfg), can_log), scenario, codec, frame_clock)
     try:
-        node = build_tcu_node(cfg, scenario, bus, codec, observer_design_file=observer_design_file)
+        node = build_tcu_node(cfg, scenario, bus, codec, sink, stamp=frame_clock,
+                              observer_design_file=observer_design_file)
     except BaseException:
         bus.shutdown()
         raise
-    writer = node.frame_log = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
-    signals = recorder.SignalLog(os.path.join(out_dir, "signals.csv"))
-    flush_every = max(1, int(round(1.0 / cfg.tcu.cycle_s)))  # once a second, outside the cycle's own work
     clock = RealClock()
     period = cfg.tcu.cycle_s
     scheduler = PeriodicScheduler(period, clock)
@@ -44,32 +48,28 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
         while scheduler.index < n_cycles and not stop.requested:
             timing = scheduler.wait_next()
             t0 = timing.due_s if t0 is None else t0
-            t_s = timing.due_s - t0
-            node.stamp_offset_s = time.time() - t_s  # frames carry the wall-clock time they are sent at
-            node.cycle(t_s, late=timing.missed_before > 0)
-            if node.k % flush_every == 0:
-                signals.flush(node.rows)
+            node.cycle(timing.due_s - t0, late=timing.missed_before > 0)
     except (can.CanError, OSError) as exc:  # the bus went away: keep what was recorded, then report
-        failure = f"bus failed after {len(node.rows)} cycles: {exc}"
+        failure = f"bus failed after {node.k} cycles: {exc}"
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second signal must not cut the files short
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signals.close(node.rows)
-        writer.stop()
+        sink.close()
+        can_log.stop()
         try:
             bus.shutdown()
         except (can.CanError, OSError):
             pass
     stats = node.receiver.stats
-    result = {"cycles": len(node.rows), "tx": node.tx_frames, "saturated": node.saturated_signals,
-              "e2e": node.e2e_summary(), "faults_injected": injected_faults(node),
+    result = {"cycles": node.k, "tx": node.tx_frames - frames_dropped(bus), "saturated": node.saturated_signals,
+              "e2e": node.e2e_summary(), "faults_injected": injected_faults(bus),
               "diagnosis": node.monitor.summary() if node.monitor is not None else None,
               "receive": {"accepted": stats.accepted, "lost": stats.lost,
                           "rejected_by_reason": dict(stats.rejected_by_reason)},
               "timing": {"period_us": period_statistics_us(scheduler.periods_us),
                          "deadline_misses": scheduler.deadline_misses, "clock": "monotonic"},
               # the figures of what signals.csv holds (hil run's summary.json recomputes the same from it)
-              "errors": error_summary(recorder.read_signals_csv(os.path.join(out_dir, "signals.csv"))),
+              "errors": error_summary(recorder.read_signals_csv(sink.path)),
               "failure": failure}
     recorder.write_json(os.path.join(out_dir, TCU_RESULT_FILE), result)
     if failure:

@@ -18,15 +18,18 @@ import can
 
 from hil.core import recorder
 from hil.core.config_loader import ConfigError
+from hil.core.frame_clock import FrameClock
 from hil.core.scenario import Scenario
+from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink
 from hil.core.summary import RunFacts, build_summary
 from hil.core.tcu_assembly import build_tcu_node
 from tcc_can.codec import Codec
 from tcu_emulator.scheduler import period_statistics_us
+from tcu_emulator.signal_columns import OBSERVER_FRAME_ESTIMATES, estimate_column
 
 TCU_SENT = ("TCU_TccCommand", "TCU_Observer")
-VS_LOG = (("pressure_est_bar", "PressureEst"), ("pressure_pred_bar", "PressurePred"),
-          ("pressure_luen_bar", "PressureLuen"))
+# (signals.csv column, TCU_Observer signal) of each estimate the recorded TCU published
+VS_LOG = tuple((estimate_column(name), signal) for signal, name in OBSERVER_FRAME_ESTIMATES)
 
 
 def read_log(path: str, channel: str | None = None) -> list[can.Message]:
@@ -90,17 +93,18 @@ def run_replay(cfg, log_path: str, out_dir: str, channel: str | None = None) -> 
     inputs = [m for m in frames if m.arbitration_id not in tcu_ids]
     os.makedirs(out_dir, exist_ok=True)
     channel = f"replay-{uuid.uuid4().hex[:12]}"
+    t0 = cycles[0][0]
     player = can.Bus(interface="virtual", channel=channel)
-    node_bus = can.Bus(interface="virtual", channel=channel)
     writer = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
+    node_bus = recorder.LoggedBus(can.Bus(interface="virtual", channel=channel), writer)
+    sink = CsvSignalSink(os.path.join(out_dir, SIGNALS_FILE))
     try:
-        t0 = cycles[0][0]
         # the recorded target slip, so that the slip-error statistics compare against what was asked
         targets = tuple((t - t0, float(sent["TCU_TccCommand"]["TargetSlip"])) for t, sent in cycles
                         if "TCU_TccCommand" in sent) or ((0.0, 0.0),)
         scenario = Scenario(name="replay", target_slip_rpm=targets, source=log_path)
-        node = build_tcu_node(cfg, scenario, node_bus, codec, frame_log=writer)
-        node.stamp_offset_s = t0  # the replayed TCU's frames carry the recording's time
+        # the replayed TCU's frames carry the recording's time
+        node = build_tcu_node(cfg, scenario, node_bus, codec, sink, stamp=FrameClock(offset_s=t0))
         duty, mode = 0.0, 0
         recorded = []
         i = 0
@@ -116,12 +120,11 @@ def run_replay(cfg, log_path: str, out_dir: str, channel: str | None = None) -> 
             while player.recv(timeout=0.0) is not None:  # the replayed TCU's output: logged by the node
                 pass
     finally:
+        sink.close()
         writer.stop()
         player.shutdown()
         node_bus.shutdown()
-    signals_path = os.path.join(out_dir, "signals.csv")
-    recorder.write_signals_csv(signals_path, node.rows)
-    signals = recorder.read_signals_csv(signals_path)  # the figures are the file's, as hil report's
+    signals = recorder.read_signals_csv(sink.path)  # the figures are the file's, as hil report's
     vs_log: dict[str, float | int | None] = {"cycles_compared": sum(1 for r in recorded if r is not None)}
     for column, signal in VS_LOG:
         diffs = [abs(value - rec[signal]) for value, rec in zip(signals[column], recorded)

@@ -11,7 +11,7 @@ import xml.etree.ElementTree as ET
 
 from hil.core.checks import bench_checks, evaluate
 from hil.core.config import SCENARIO_DIR, ConfigError
-from hil.core.faults import fault_injector
+from hil.core.faults import check_faults
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
@@ -56,7 +56,7 @@ def run_scenario_tests(cfg, names: list[str], out_dir: str) -> list[dict]:
                               "each scenario needs its own run directory")
         seen[scenario.name] = scenario.source
         scenario_plant_params(cfg, scenario)
-        fault_injector(scenario, codec)
+        check_faults(scenario, codec)
     results = []
     for scenario in scenarios:
         run_dir = os.path.join(out_dir, scenario.name)
