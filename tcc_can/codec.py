@@ -142,20 +142,12 @@ class FrameSender:
         return can.Message(arbitration_id=self._frame_id, data=payload, is_extended_id=False,
                            timestamp=timestamp_s)
 
-    def send(self, bus: can.BusABC, values: dict[str, float], timestamp_s: float,
-             log: can.Listener | None = None, injector=None, t_s: float = 0.0) -> int:
-        """Build the frame, send it on ``bus`` and hand it to ``log`` (the bench's CAN log), if any.
-
-        ``injector`` (``hil.faults.FaultInjector``, optional) decides at node time ``t_s`` what really goes
-        on the wire: the frame, a corrupted one, or nothing. Returns the number of frames sent.
-        """
-        msg = self.build(values, timestamp_s)
-        frames = (msg,) if injector is None else injector.apply(self.spec.name, msg, t_s)
-        for frame in frames:
-            bus.send(frame)
-            if log is not None:
-                log(frame)
-        return len(frames)
+    def send(self, bus: can.BusABC, values: dict[str, float], timestamp_s: float) -> int:
+        """Build the frame (timestamp ``timestamp_s``, s) and send it on ``bus``; returns 1, the frames handed
+        to the bus. Whatever stands between the node and the wire (the bench's fault injection, its CAN log)
+        is a ``can.BusABC`` wrapper around the bus."""
+        bus.send(self.build(values, timestamp_s))
+        return 1
 
 
 @dataclass
