@@ -123,6 +123,7 @@ def test_scenario_name_is_the_packaged_scenario_and_a_path_is_a_file(tmp_path, m
 @pytest.mark.parametrize("argv, extra", [
     (["report", "RUN"], "plot"),
     (["study", "paper", "--out", "OUT"], "plot"),
+    (["identify", "--out", "OUT"], "plot"),
     (["plant-check", "--out", "OUT"], "plot"),
     (["run", "--bus", "remote", "--duration", "1", "--out", "OUT"], "remote"),
 ])
@@ -136,6 +137,15 @@ def test_a_command_without_its_extra_fails_in_one_line_naming_it(argv, extra, tm
     assert err.rstrip().endswith(f"pip install 'tcc-hil[{extra}]'")
     out = tmp_path / "OUT"
     assert not out.exists() or not any(out.iterdir())  # refused before any work
+
+
+def test_replay_of_an_mf4_log_without_asammdf_names_the_extra(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "asammdf", None)
+    log = tmp_path / "drive.mf4"
+    log.write_bytes(b"MDF     4.10    ")
+    assert cli.main(["replay", str(log), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.rstrip().endswith("pip install 'tcc-hil[mf4]'")
 
 
 @pytest.mark.slow

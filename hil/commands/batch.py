@@ -27,6 +27,7 @@ import os
 from hil.core import recorder
 from hil.core.checks import bench_checks, evaluate
 from hil.core.config import ConfigError, load_bench_config, read_yaml, with_overrides
+from hil.core.config_loader import find_file
 from hil.core.faults import check_faults
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import load_scenario
@@ -46,7 +47,7 @@ CSV_COLUMNS = ("run", "scenario", "variations", "config", "mse_observer", "mse_l
 def load_plan(path: str) -> dict:
     """Read and check a plan; returns ``{"name", "jobs": [...], "keep_runs"}``; errors name ``PLAN: key``."""
 
-    data = read_yaml(path)
+    data = read_yaml(find_file(path))  # a plan file, or a packaged one (configs/batch/...)
     unknown = sorted(set(data) - set(PLAN_KEYS))
     if unknown:
         raise ConfigError(f"{path}: {unknown[0]}: unknown key (known: {', '.join(PLAN_KEYS)})")
@@ -83,7 +84,8 @@ def load_plan(path: str) -> dict:
 def _prepare(config_path: str | None, plan_path: str, job: dict):
     """The run's config and scenario (raises ConfigError naming the plan's entry)."""
 
-    cfg = with_overrides(load_bench_config(config_path), job["overrides"], f"{plan_path}: configs.{job['config']}")
+    cfg = with_overrides(load_bench_config(config_path), job["overrides"], f"{plan_path}: configs.{job['config']}",
+                         relative_to=os.path.dirname(find_file(plan_path)))
     scenario = load_scenario(job["scenario"])
     scenario = dataclasses.replace(scenario, variations=tuple(scenario.variations) + tuple(job["variations"]),
                                    duration_s=job["duration_s"] or scenario.duration_s)

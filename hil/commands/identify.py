@@ -39,6 +39,7 @@ import os
 import numpy as np
 
 from hil.core.config import load_bench_config
+from hil.core.extras import require
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import load_scenario, with_duration
 from hil.engines.lockstep import run_lockstep
@@ -94,6 +95,7 @@ def record_over_bus(cfg, schedule: np.ndarray, scenario) -> tuple[np.ndarray, np
 
 
 def run_identify(args) -> int:
+    require("matplotlib", "hil identify (identification.png)")
     cfg = load_bench_config(args.config)
     out = args.out
     os.makedirs(out, exist_ok=True)

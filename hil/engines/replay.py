@@ -18,6 +18,7 @@ import can
 
 from hil.core import recorder
 from hil.core.config_loader import ConfigError
+from hil.core.extras import require
 from hil.core.frame_clock import FrameClock
 from hil.core.scenario import Scenario
 from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink
@@ -38,6 +39,8 @@ def read_log(path: str, channel: str | None = None) -> list[can.Message]:
     if not os.path.isfile(path):
         raise ConfigError(f"{path}: no such log file")
     suffix = os.path.splitext(path)[1] or "(no suffix)"
+    if suffix.lower() == ".mf4":
+        require("asammdf", "reading an .mf4 log")
     try:
         reader = can.LogReader(path)
     except ValueError as exc:  # python-can: no reader for the suffix
