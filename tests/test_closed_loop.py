@@ -1,11 +1,20 @@
-"""Closed loop in lockstep on a simulated clock: the TCU holds the target slip over CAN."""
+"""Closed loop in lockstep on a simulated clock: the TCU holds the target slip over CAN.
+
+The README's closed-loop runs happen once per module, each with its run directory: ``hil run --lockstep``
+(slip-steps, 30 s: ``slip_steps``, ~4 s) and ``hil run --lockstep --duration 60`` (``run_60s``, ~8 s). Lockstep is
+deterministic: the README's figures are pinned to half a unit of their last printed digit.
+"""
+import json
+
 import can
 import cantools
 import numpy as np
 import pytest
 from cantools.autosar.end_to_end import check_profile2_crc
 
+from hil.cli import main
 from hil.core.config import load_bench_config
+from hil.core.recorder import read_signals_csv
 from hil.core.scenario import load_scenario, scenario_from_mapping
 from hil.core.signal_log import SignalStore
 from hil.engines.lockstep import run_lockstep
@@ -15,24 +24,46 @@ from tcc_can.enums import TccMode
 CFG = load_bench_config()
 
 
+MESSAGES = ("PT_Speeds", "PT_EngineTorque", "TCU_TccCommand", "TCU_Observer", "BENCH_PressureTrue")
+
+
+def _hil_run(out, *flags):
+    """``hil run --lockstep --out OUT FLAGS``: (exit code, summary.json, signals.csv, OUT)."""
+    code = main(["run", "--lockstep", "--out", str(out), *flags])
+    return code, json.loads((out / "summary.json").read_text()), read_signals_csv(str(out / "signals.csv")), out
+
+
+@pytest.fixture(scope="module")
+def slip_steps(tmp_path_factory):
+    """``hil run --lockstep``, as the README's table: scenario slip-steps, 30 s."""
+    return _hil_run(tmp_path_factory.mktemp("run-30s"))
+
+
+@pytest.fixture(scope="module")
+def run_60s(tmp_path_factory):
+    return _hil_run(tmp_path_factory.mktemp("run-60s"), "--duration", "60")
+
+
 def _steady_slip_error(signals, t_from, t_to):
     t = signals["t_s"]
-    sel = (t >= t_from) & (t < t_to)
+    sel = (t >= t_from - 1e-6) & (t < t_to - 1e-6)  # signals.csv holds times to 6 digits
     return signals["slip_rpm"][sel] - signals["target_slip_rpm"][sel]
 
 
-def test_lockstep_run_directory_and_can_log(tmp_path):
-    scenario = load_scenario("slip-steps")
-    result = run_lockstep(CFG, scenario, str(tmp_path), codec=Codec.from_dbc())
-    s = result.summary
-    assert s["mode"] == "lockstep" and s["cycles"] == 3000
+def test_lockstep_run_directory_and_can_log(run_60s):
+    """README: 6000 cycles, 0 rejected frames, 30000 frames in can.blf, each of the 5 messages 6000 times, every
+    one with a valid E2E counter and CRC; 500 frames/s of 8 bytes = 11.1 % - 13.5 % of 500 kbit/s."""
+    code, s, _, out = run_60s
+    assert code == 0
+    assert s["mode"] == "lockstep" and s["cycles"] == 6000
     assert s["frames"]["rejected"] == 0 and s["timing"]["deadline_misses"] == 0
     assert s["timing"]["period_us"]["p50"] == pytest.approx(10_000.0)
     db = cantools.database.load_file(DEFAULT_DBC_PATH)
     codec = Codec.from_dbc()
     counts = {}
     last_counter = {}
-    for msg in can.BLFReader(str(tmp_path / "can.blf")):
+    frames = list(can.BLFReader(str(out / "can.blf")))
+    for msg in frames:
         m = db.get_message_by_frame_id(msg.arbitration_id)
         counter = msg.data[1] & 0x0F
         assert check_profile2_crc(msg.data, codec.spec(m.name).data_ids[counter])
@@ -40,16 +71,22 @@ def test_lockstep_run_directory_and_can_log(tmp_path):
             assert counter == (last_counter[m.name] + 1) % 16
         last_counter[m.name] = counter
         counts[m.name] = counts.get(m.name, 0) + 1
-    for name in ("PT_Speeds", "PT_EngineTorque", "TCU_TccCommand", "TCU_Observer", "BENCH_PressureTrue"):
-        assert counts[name] == pytest.approx(3000, abs=2), name
-    header = (tmp_path / "signals.csv").read_text().splitlines()[0].split(",")
+    assert counts == {name: 6000 for name in MESSAGES} and len(frames) == 30000
+    # bus load: an 8-byte standard data frame is 1 + 11 + 3 + 4 + 64 + 15 + 1 + 2 + 7 + 3 = 111 bits (SOF, ID,
+    # RTR/IDE/r0, DLC, data, CRC, delimiter, ACK, EOF, interframe space); worst-case stuffing adds one bit per 4
+    # of the 98 stuffed bits (SOF to CRC): 24, 135 bits
+    assert {len(m.data) for m in frames} == {8} and not any(m.is_extended_id for m in frames)
+    frames_per_s = len(frames) / s["duration_s"]
+    assert frames_per_s == 500.0
+    assert frames_per_s * 111 / 500_000 == pytest.approx(0.111, abs=5e-4)
+    assert frames_per_s * (111 + (98 - 1) // 4) / 500_000 == pytest.approx(0.135, abs=5e-4)
+    header = (out / "signals.csv").read_text().splitlines()[0].split(",")
     assert header[:6] == ["t_s", "slip_rpm", "target_slip_rpm", "duty_pct", "pressure_true_bar",
                           "pressure_est_bar"]
 
 
-def test_slip_tracks_each_target_step():
-    scenario = load_scenario("slip-steps")
-    signals = run_lockstep(CFG, scenario, None).signals
+def test_slip_tracks_each_target_step(slip_steps):
+    signals = slip_steps[2]
     # last 3 s of each plateau of the default scenario: 80, 40, 120, 60 rpm; RMS and max |error| as the
     # README's closed-loop table prints them (lockstep is deterministic: the tolerance is the printed
     # rounding, half a unit of the last digit; the CAN resolution of SlipSpeed is 0.1 rpm)
@@ -58,6 +95,39 @@ def test_slip_tracks_each_target_step():
         err = _steady_slip_error(signals, t_from, t_to)
         assert np.sqrt(np.mean(err**2)) == pytest.approx(rms_rpm, abs=0.005), (t_from, t_to)
         assert np.max(np.abs(err)) == pytest.approx(max_rpm, abs=0.005), (t_from, t_to)
+
+
+def test_slip_steps_summary_figures(slip_steps):
+    """README: slip-steps 30 s steady slip RMS 0.587 rpm over 1800 samples (``hil test-scenarios``: 0.59 against
+    its 2 rpm check), the samples exactly 3 s after a target change included."""
+    _, summary, signals, _ = slip_steps
+    slip = summary["slip_error_rpm"]
+    assert slip["steady_rms"] == pytest.approx(0.587, abs=5e-4) and slip["steady_samples"] == 1800
+    # the steady samples, selected here: in slip control, >= 3 s after the start or a target change (8.01, 16.01,
+    # 23.01 s), i.e. [3, 8.01) + [11.01, 16.01) + [19.01, 23.01) + [26.01, 30) s: 501 + 500 + 400 + 399 cycles
+    steps = ((0.0, 80.0), (8.0, 80.0), (8.01, 40.0), (16.0, 40.0), (16.01, 120.0), (23.0, 120.0), (23.01, 60.0))
+    assert load_scenario("slip-steps").target_slip_rpm == steps  # the steps these windows follow
+    t = signals["t_s"]
+    steady = np.zeros(t.size, dtype=bool)
+    for t_from, t_to in ((3.0, 8.01), (11.01, 16.01), (19.01, 23.01), (26.01, 30.0)):
+        steady |= (t >= t_from - 1e-6) & (t < t_to - 1e-6)
+    assert (signals["mode"][steady] == TccMode.SLIP_CONTROL).all() and steady.sum() == 1800
+    err = signals["slip_rpm"][steady] - signals["target_slip_rpm"][steady]
+    assert np.sqrt(np.mean(err**2)) == pytest.approx(slip["steady_rms"], rel=1e-12)
+
+
+def test_slip_over_60_s_is_the_readmes(run_60s):
+    """README closed-loop table, last column (60 rpm, 30-60 s): RMS 0.04, max 0.10 rpm; summary.json over 60 s:
+    slip_error_rpm.rms 5.3 rpm (steps included), steady_rms 0.36 rpm."""
+    _, s, signals, _ = run_60s
+    err = _steady_slip_error(signals, 30.0, 60.0)
+    assert err.size == 3000
+    assert np.sqrt(np.mean(err**2)) == pytest.approx(0.04, abs=0.005)
+    assert np.max(np.abs(err)) == pytest.approx(0.10, abs=0.005)
+    assert s["slip_error_rpm"]["rms"] == pytest.approx(5.3, abs=0.05)
+    assert s["slip_error_rpm"]["steady_rms"] == pytest.approx(0.36, abs=0.005)
+    # the first 30 s are the 30 s run's: the table's four plateaus hold in the 60 s run too
+    assert np.sqrt(np.mean(_steady_slip_error(signals, 20.0, 23.0) ** 2)) == pytest.approx(0.17, abs=0.005)
 
 
 def test_lockstep_is_deterministic():
