@@ -58,3 +58,18 @@ def test_bad_plans_are_named_and_nothing_runs(tmp_path, capsys, text, fragment):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and fragment in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_mu_sweep_is_the_readmes_table(tmp_path):
+    """README "Batch runs": ``hil batch configs/batch/mu-sweep.yaml`` (6 runs of 10 s, 2 workers), robust-observer
+    / predictor MSE in paper-torque-error per clutch mu, with the paper's gains and with p11 x10. Lockstep is
+    deterministic: half a unit of the printed last digit."""
+    assert main(["batch", "configs/batch/mu-sweep.yaml", "--out", str(tmp_path), "--jobs", "2"]) == 0
+    runs = {r["run"]: r for r in json.loads((tmp_path / "batch.json").read_text())["runs"]}
+    readme = {"mu_low__": (0.98, 0.98), "": (0.96, 0.81), "mu_high__": (0.94, 0.68)}
+    assert len(runs) == 6
+    for variation, ratios in readme.items():
+        for config, ratio in zip(("paper-gains", "strong-gains"), ratios):
+            run = runs[f"paper-torque-error__{variation}{config}"]
+            assert run["metrics"]["ratio_observer_predictor"] == pytest.approx(ratio, abs=0.005), run["run"]
+            assert run["checks_failed"] == [] and run["frames_rejected"] == 0
