@@ -3,7 +3,7 @@
 The disturbance-state Kalman filter (``disturbance_kalman``) estimates ``w``, everything in the slip row
 that the nominal model with the *predicted* actuator does not explain (rad/s^2). In a healthy car ``w`` is
 the mechanical uncertainty ``W``, and the observer design bounds it at the current operating point
-(``observer_design.worst_case_uncertainty``, term by term, with the configured ranges)::
+(``tcu_design.uncertainty.worst_case_uncertainty``, term by term, with the configured ranges)::
 
     |W| <= bound = torque_term + inertia_term + d_alpha |slip| + d_beta |P_c|      [rad/s^2]
 

@@ -1,6 +1,6 @@
 """Runtime robust pressure observer for the 100 Hz TCU task (numpy/math only, no scipy).
 
-The continuous observer (see ``observer_design``)::
+The continuous observer (see ``tcu_design.observer_design``)::
 
     x^' = A x^ + B v + [f, 0, 0] + L e + [eta/p11 sat(e/eps), 0, 0],    e = y - x^1
 
@@ -44,7 +44,8 @@ import math
 
 import numpy as np
 
-from tcu_emulator.observer_design import ObserverDesign, expm
+from tcu_emulator.linalg import expm
+from tcu_emulator.observer_records import ObserverDesign
 
 __all__ = ["MAX_AUTO_SUBSTEPS", "RobustObserver", "expm", "foh_matrices"]
 

@@ -141,7 +141,7 @@ def test_lockstep_is_deterministic():
 
 def test_fail_safe_opens_clutch_without_plant_frames():
     """A TCU that stops hearing the plant falls back to duty 0 (clutch open) within the input timeout."""
-    from hil.core.tcu_assembly import build_tcu_node
+    from hil.core.tcu_assembly_with_design import build_tcu_node
     scenario = scenario_from_mapping({"name": "silent", "duration_s": 1.0}, "<test>")
     bus = can.Bus(interface="virtual", channel="silent-test", receive_own_messages=False)
     store = SignalStore()

@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from hil.cli import main
+from tcu_emulator.observer_records import ObserverDesign
 
 
 def test_design_observer_writes_verified_gains(tmp_path, capsys):
@@ -16,7 +17,6 @@ def test_design_observer_writes_verified_gains(tmp_path, capsys):
     assert set(data["gears"]) == {1, 2, 3, 4}
     out = capsys.readouterr().out
     assert "eig(A-LC)" in out and "gear 3" in out
-    from tcu_emulator.observer_design import ObserverDesign
     design = ObserverDesign.from_dict(data["gears"][3])  # re-runs the design checks on load
     assert np.all(np.real(design.eigenvalues) < 0)
     assert design.eta >= design.p11 * design.rho_radps2
@@ -91,21 +91,31 @@ def test_summary_study_and_report_give_the_same_estimator_figures(initial_error_
 
 
 def test_hil_tcu_process_imports_neither_scipy_nor_the_plant(tmp_path):
-    """The TCU process (CLI parser + node built from a design file) keeps scipy out of its 100 Hz loop."""
+    """The TCU process (CLI parser + node built from a design file) keeps scipy and the design package out of
+    its 100 Hz loop."""
     import subprocess
     import sys
     assert main(["design-observer", "--out", str(tmp_path)]) == 0
     # the real process: 'hil tcu' on a virtual bus for 5 cycles; its module set printed at exit
     code = f"""
 import atexit, sys
-atexit.register(lambda: print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "plant_sim"))))
+atexit.register(lambda: print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "plant_sim", "tcu_design"))))
 from hil.cli import main
 sys.exit(main(["tcu", "-i", "virtual", "-c", "import-check", "--duration", "0.05", "--out", {str(tmp_path / "run")!r},
                "--observer-design", {str(tmp_path / "observer.yaml")!r}]))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[0].startswith("tcu: 5 cycles"), out.stdout
-    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout  # neither scipy nor plant_sim loaded
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout  # neither scipy, plant_sim nor tcu_design loaded
+
+
+def test_hil_tcu_without_a_design_file_stops_in_one_line_naming_design_observer(tmp_path, capsys):
+    """'hil tcu' never runs the design (it would load scipy): no --observer-design and no observer.design_file
+    is bad input, reported before the bus is opened."""
+    code = main(["tcu", "-i", "virtual", "-c", "no-design", "--duration", "0.05", "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "hil design-observer" in err, err
+    assert not (tmp_path / "run").exists()  # stopped before the run directory and the bus
 
 
 def test_tradeoff_sweep_applies_each_design(tmp_path):

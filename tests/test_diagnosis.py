@@ -6,7 +6,7 @@ import pytest
 
 from hil.cli import main
 from hil.core.config import load_bench_config
-from hil.core.observer_setup import design_for_gear
+from hil.core.observer_design_setup import design_for_gear
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
 from tcu_emulator.actuator_model import load_actuator_model

@@ -3,15 +3,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tcu_emulator.disturbance_kalman import DisturbanceKalman, design_kalman
+from tcu_design.kalman_design import design_kalman
+from tcu_design.observer_design import design_observer
+from tcu_emulator.disturbance_kalman import DisturbanceKalman
 from tcu_emulator.observer import RobustObserver
-from tcu_emulator.observer_design import (
-    ActuatorTF,
-    MechanicalNominal,
-    ObserverOptions,
-    UncertaintyRanges,
-    design_observer,
-)
+from tcu_emulator.observer_records import ActuatorTF, MechanicalNominal, ObserverOptions, UncertaintyRanges
 
 ACT = ActuatorTF(b1=-0.4586, b2=99.30, a1=38.18, a2=991.4, d=0.0)  # 5 Hz, 0.1 bar/%
 MECH = MechanicalNominal(0.2, 8.0, 1.0, 27.5)

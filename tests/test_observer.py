@@ -1,4 +1,5 @@
-"""Observer design and runtime (tcu_emulator.observer_design / tcu_emulator.observer).
+"""Observer design and runtime (tcu_design.observer_design, .uncertainty, .observer_bounds /
+tcu_emulator.observer_records, tcu_emulator.observer).
 
 Test numbers: I_e 0.2 kg m^2, I_v 15 kg m^2 (4th gear), c 1 N m s/rad, k_c 27 N m/bar; actuator =
 5 Hz, damping 0.6, 0.1 bar/% taken to discrete time (ZOH, T = 0.01 s) and back with Tustin, as the
@@ -24,19 +25,25 @@ import yaml
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm as scipy_expm
 
+from tcu_design.observer_bounds import (
+    decay_rate_per_s,
+    design_report,
+    nominal_convergence_time_s,
+    peak_pressure_gain_bar_per_radps2,
+    ultimate_bounds,
+)
+from tcu_design.observer_design import clutch_gain_nm_per_bar, design_observer
+from tcu_design.uncertainty import worst_case_uncertainty
+from tcu_emulator.linalg import expm
 from tcu_emulator.observer import RobustObserver, foh_matrices
-from tcu_emulator.observer_design import (
+from tcu_emulator.observer_records import (
     ActuatorTF,
     MechanicalNominal,
     ObserverDesign,
     ObserverDesignError,
     ObserverOptions,
     UncertaintyRanges,
-    clutch_gain_nm_per_bar,
-    design_observer,
-    expm,
     verify_design,
-    worst_case_uncertainty,
 )
 
 ACT = ActuatorTF(b1=-0.45859121, b2=99.29824494, a1=38.18237287, a2=991.43702116, d=-1.558776e-4)
@@ -183,7 +190,7 @@ def test_lyapunov_equation_and_hurwitz(design):
     print(f"\neigenvalues A-LC {np.round(design.eigenvalues, 3)}")
     print(f"eigenvalues in the boundary layer {np.round(design.eigenvalues_boundary_layer, 2)}")
     print(f"L = {np.round(design.gain_l, 4)}, p11 = {design.p11:.4e}, eta = {design.eta:.4f}")
-    print(f"mu = {design.decay_rate_per_s:.3f} 1/s, bounds {design.report()}")
+    print(f"mu = {decay_rate_per_s(design):.3f} 1/s, bounds {design_report(design)}")
 
 
 def test_cross_terms_cancel(design):
@@ -406,7 +413,7 @@ def test_nominal_convergence_from_one_bar_off(design, robust):
     obs0 = RobustObserver(design)
     obs0.reset(data["y"][0], data["p"][0] + 1.0, v=data["v"][0])
     e0 = data["x0"] - np.array(obs0.state)
-    t_guaranteed = design.nominal_convergence_time_s(e0, 0.01)
+    t_guaranteed = nominal_convergence_time_s(design, e0, 0.01)
     above = np.nonzero(err > 0.01)[0]
     t_measured = t[above[-1] + 1] if above.size else 0.0
     print(
@@ -450,8 +457,8 @@ def test_robust_beats_luenberger_under_uncertainty(design, c, k, iv, sign):
     )
     assert mse_rob < mse_luen
     # the guaranteed bounds hold (initial error 0, so for all t)
-    assert np.abs(err[0]).max() <= design.ultimate_bounds()["pressure_bar"]
-    assert np.abs(err[1]).max() <= design.rho_radps2 * design.peak_pressure_gain_bar_per_radps2()
+    assert np.abs(err[0]).max() <= ultimate_bounds(design)["pressure_bar"]
+    assert np.abs(err[1]).max() <= design.rho_radps2 * peak_pressure_gain_bar_per_radps2(design)
 
 
 def test_actuator_model_error_tradeoff(design):
@@ -530,7 +537,7 @@ def test_runtime_imports_no_scipy_and_no_plant_sim(design, tmp_path):
     code = (
         "import sys, yaml\n"
         "from tcu_emulator.observer import RobustObserver\n"
-        "from tcu_emulator.observer_design import ObserverDesign\n"
+        "from tcu_emulator.observer_records import ObserverDesign\n"
         f"d = ObserverDesign.from_dict(yaml.safe_load(open({str(path)!r})))\n"
         "o = RobustObserver(d); o.reset(10.0, 2.0); p = o.step(10.0, 20.0, 300.0)\n"
         "bad = [m for m in sys.modules if m.split('.')[0] in ('scipy', 'plant_sim')]\n"
@@ -546,6 +553,6 @@ def test_runtime_imports_no_scipy_and_no_plant_sim(design, tmp_path):
 
 def test_verify_design_accepts_the_design(design):
     verify_design(design)  # raises on failure
-    rep = design.report()
+    rep = design_report(design)
     assert rep["checks"]["lyapunov"] < 1e-12 and rep["checks"]["cross_term"] < 1e-12
     assert rep["ultimate_bound_robust"]["pressure_bar"] < rep["ultimate_bound_luenberger"]["pressure_bar"]

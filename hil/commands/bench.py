@@ -22,7 +22,7 @@ from hil.core.config import load_bench_config
 from hil.core.plant_assembly import build_plant_node
 from hil.core.scenario import load_scenario
 from hil.core.signal_log import SignalStore
-from hil.core.tcu_assembly import build_tcu_node
+from hil.core.tcu_assembly_with_design import build_tcu_node
 from hil.engines.lockstep import run_lockstep
 from plant_sim.actuator_stepper import ActuatorStepper
 from tcc_can.codec import Codec

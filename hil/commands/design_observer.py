@@ -7,8 +7,9 @@ from dataclasses import replace
 import numpy as np
 
 from hil.core.config import load_bench_config
-from hil.core.observer_setup import design_all_gears, write_designs
+from hil.core.observer_design_setup import design_all_gears, write_designs
 from hil.core.tcu_assembly import load_tcu_actuator_model
+from tcu_design.observer_bounds import ultimate_bounds
 
 DESIGN_FILE = "observer.yaml"
 
@@ -26,7 +27,7 @@ def run_design(args) -> int:
     print(f"actuator ({cfg.observer.model}): G(s) = ({b1:.4g} s + {b2:.4g}) / (s^2 + {a1:.4g} s + {a2:.4g}) + {d:.3g}")
     for gear, des in designs.items():
         eig = np.sort_complex(np.asarray(des.eigenvalues))
-        bounds = des.ultimate_bounds()
+        bounds = ultimate_bounds(des)
         print(f"gear {gear}: alpha {des.alpha_per_s:.3f} 1/s, beta {des.beta_radps2_per_bar:.2f} rad/s^2/bar, "
               f"rho {des.rho_radps2:.1f} rad/s^2, eta {des.eta:.4g}, eps {des.eps_radps} rad/s")
         print(f"        L = [{', '.join(f'{x:.4g}' for x in des.gain_l)}], eig(A-LC) = "

@@ -1,11 +1,16 @@
 """``hil tcu``: the TCU node alone in real time, e.g. against a real plant or rig on can0.
 
-This process imports neither ``plant_sim`` nor scipy (a test checks its real import set).
+This process imports neither ``plant_sim`` nor scipy nor ``tcu_design`` (a test checks its real import set).
+Like a production TCU flashed with its calibration, it never runs the observer design: it reads its observer
+and Kalman designs from a design file, ``--observer-design FILE`` or else the config's ``observer.design_file``.
+Without one it stops before opening the bus, in one line naming ``hil design-observer`` (which writes the
+file). ``hil run`` in real time designs in its own process and passes this process the file.
 """
 from __future__ import annotations
 
 from hil.commands.common import (
     EXIT_OK,
+    UsageError,
     add_bus_options,
     add_common,
     bus_config_from_args,
@@ -18,6 +23,9 @@ from hil.engines.realtime_tcu import run_tcu_realtime
 
 def cmd_tcu(args) -> int:
     cfg, scenario = load_run_inputs(args, load_tcu_config)
+    if not (args.observer_design or cfg.observer.design_file):
+        raise UsageError("hil tcu needs an observer design file: write one with 'hil design-observer --out DIR' "
+                         "and give --observer-design DIR/observer.yaml (or set observer.design_file)")
     bus_cfg = bus_config_from_args(args, cfg.bus)
     out = args.out or default_out_dir()
     result = run_tcu_realtime(cfg, scenario, bus_cfg, scenario.duration_s, out, args.observer_design)
@@ -28,6 +36,7 @@ def cmd_tcu(args) -> int:
 def add_subparser(sub) -> None:
     p = sub.add_parser("tcu", help="run the TCU emulator node alone in real time")
     add_common(p)
-    p.add_argument("--observer-design", help="observer design file (hil design-observer); default: design at start")
+    p.add_argument("--observer-design", help="observer design file written by 'hil design-observer' (needed unless "
+                                             "the config's observer.design_file names one)")
     add_bus_options(p)
     p.set_defaults(func=cmd_tcu)

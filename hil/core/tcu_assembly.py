@@ -1,11 +1,15 @@
 """Wiring the TCU node from the bench config and a scenario: it gets its bus, codec, parts and log sink.
 
-Nothing here imports the plant: the TCU process (``hil tcu``) loads this module and not ``plant_sim``.
+Nothing here imports the plant, scipy or ``tcu_design``: the TCU process (``hil tcu``) loads this module. Its
+estimators come from designs read from a design file, or from a ``design`` function the caller passes: the
+bench's own processes pass the design half (:mod:`hil.core.tcu_assembly_with_design`), ``hil tcu`` passes none.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from hil.core.config_loader import ConfigError
-from hil.core.observer_setup import build_monitor, build_observers, observer_designs
+from hil.core.observer_setup import EstimatorDesigns, build_monitor, build_observers, read_estimator_designs
 from hil.core.scenario import Scenario
 from hil.core.tcu_config import TcuSideConfig
 from tcu_emulator.actuator_model import IdentifiedActuator, Predictor, load_actuator_model
@@ -23,13 +27,29 @@ def load_tcu_actuator_model(cfg: TcuSideConfig) -> IdentifiedActuator:
                           "(run 'hil identify --out DIR' and point actuator_model_file at DIR/model.yaml)") from None
 
 
+DesignEstimators = Callable[[TcuSideConfig, IdentifiedActuator | None], EstimatorDesigns]
+
+
+def estimator_designs(cfg: TcuSideConfig, model: IdentifiedActuator | None, design_file: str | None,
+                      design: DesignEstimators | None) -> EstimatorDesigns:
+    """The designs from ``design_file`` (read, re-checked; no scipy) if given, else made by ``design``; with
+    neither a ``ConfigError`` (this process does not run the design)."""
+    if design_file:
+        return read_estimator_designs(design_file, cfg)
+    if design is None:
+        raise ConfigError("no observer design file: write one with 'hil design-observer --out DIR' and give it "
+                          "with --observer-design DIR/observer.yaml or observer.design_file")
+    return design(cfg, model)
+
+
 def build_tcu_node(cfg: TcuSideConfig, scenario: Scenario, bus, codec, signal_sink, stamp=frames_carry_node_time,
                    duty_schedule=None, model: IdentifiedActuator | None = None, estimators=None,
-                   observer_design_file: str | None = None) -> TcuNode:
+                   observer_design_file: str | None = None, design: DesignEstimators | None = None) -> TcuNode:
     """The TCU node on ``bus`` (the bench's, with any fault-injecting or logging wrapper already on it), its rows
-    going to ``signal_sink``, its frames stamped by ``stamp``. ``estimators=None`` designs the robust, Luenberger
-    and Kalman estimators (one design per gear, or read from ``observer_design_file``); ``()`` runs without
-    them (predictor only); else a list of named estimators (``tcu_emulator.estimator``)."""
+    going to ``signal_sink``, its frames stamped by ``stamp``. ``estimators=None`` builds the robust, Luenberger
+    and Kalman estimators (one design per gear, read from ``observer_design_file`` or the config's
+    ``observer.design_file``, else made by ``design``: :func:`estimator_designs`); ``()`` runs without them
+    (predictor only); else a list of named estimators (``tcu_emulator.estimator``)."""
     if model is None and duty_schedule is None:
         model = load_tcu_actuator_model(cfg)
     drivetrain = DrivetrainModel(cfg.calibration)
@@ -41,12 +61,12 @@ def build_tcu_node(cfg: TcuSideConfig, scenario: Scenario, bus, codec, signal_si
     if estimators is None:
         estimators = ()
         if model is not None:
-            designs = observer_designs(cfg, model, design_file)  # once, for the estimators and the monitor
-            estimators = build_observers(cfg, model, design_file, designs)
+            designs = estimator_designs(cfg, model, design_file, design)  # once, for the estimators and the monitor
+            estimators = build_observers(cfg, designs)
     kalman = next((e for e in estimators if e.name == KALMAN), None)
     monitor = None
     if kalman is not None and hasattr(kalman, "disturbance_radps2") and cfg.diagnosis.enabled:
-        monitor = build_monitor(cfg, designs or observer_designs(cfg, model, design_file))
+        monitor = build_monitor(cfg, (designs or estimator_designs(cfg, model, design_file, design)).observers)
     return TcuNode(bus, codec, cfg.tcu, drivetrain, model, SlipController(cfg.controller),
                    Predictor(model, cfg.observer.model) if model is not None else None, scenario.target_slip(),
                    signal_sink, estimators=estimators, duty_schedule=duty_schedule,

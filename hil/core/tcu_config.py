@@ -43,7 +43,7 @@ class ObserverConfig:
     """
 
     model: str = "hammerstein"  # which identified actuator model the observer uses: hammerstein | reduced
-    design_file: str = ""  # empty: designed at start-up from the model file and these ranges
+    design_file: str = ""  # empty: the bench designs it from the model file and these ranges; hil tcu needs one
     damping_range_nms_per_rad: tuple[float, float] = (0.5, 2.0)
     friction_coefficient_nominal: float = field(default=0.12, metadata={"min": 0.01, "max": 1.0})
     friction_coefficient_range: tuple[float, float] = (0.10, 0.15)

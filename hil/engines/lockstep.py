@@ -20,7 +20,7 @@ from hil.core.frame_clock import FrameClock
 from hil.core.plant_assembly import build_plant_node
 from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink, SignalStore
 from hil.core.summary import PlantFacts, RunFacts, build_summary
-from hil.core.tcu_assembly import build_tcu_node
+from hil.core.tcu_assembly_with_design import build_tcu_node
 from tcc_can.codec import Codec
 from tcu_emulator.scheduler import PeriodicScheduler, SimClock, period_statistics_us
 

@@ -23,7 +23,7 @@ from hil.core.frame_clock import FrameClock
 from hil.core.scenario import Scenario
 from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink
 from hil.core.summary import RunFacts, build_summary
-from hil.core.tcu_assembly import build_tcu_node
+from hil.core.tcu_assembly_with_design import build_tcu_node
 from tcc_can.codec import Codec
 from tcu_emulator.scheduler import period_statistics_us
 from tcu_emulator.signal_columns import OBSERVER_FRAME_ESTIMATES, estimate_column

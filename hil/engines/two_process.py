@@ -11,7 +11,7 @@ import time
 from hil.core import recorder
 from hil.core.bus import bus_label
 from hil.core.config import BenchConfig, BusConfig
-from hil.core.observer_setup import design_all_gears, write_designs
+from hil.core.observer_design_setup import design_all_gears, write_designs
 from hil.core.summary import PlantFacts, RunFacts, build_summary, merge_counts
 from hil.core.tcu_assembly import load_tcu_actuator_model
 from hil.engines.realtime_plant import PLANT_READY_FILE, PLANT_RESULT_FILE
