@@ -47,15 +47,43 @@ def test_healthy_car_at_the_range_ends_raises_nothing_and_a_weak_supply_is_found
     assert faulty["confirmed_at_s"] - faulty["first_pending_s"] >= CFG.diagnosis.confirm_s - 0.011
 
 
-def test_study_diagnosis_writes_its_file(tmp_path):
-    code = main(["study", "diagnosis", "--out", str(tmp_path), "--healthy", "passenger-load",
-                 "--profiles", "initial-error", "--faults", "actuator_weak_supply"])
-    assert code == 0
+# README "On-board diagnosis": per fault, on the nominal car (initial-error) / the worst case (paper-combined):
+# confirmed, at [s], max |w|/bound, predictor RMS error [bar]; None where the README prints "-"
+README_FAULTS = {
+    "actuator_leak": ((False, False), (None, None), (0.74, 0.57), (0.43, 0.15)),
+    "actuator_leak_severe": ((True, False), (1.96, None), (1.66, 1.02), (1.51, 0.80)),
+    "actuator_sticky": ((False, False), (None, None), (0.91, 0.96), (0.32, 0.14)),
+    "actuator_low_modulator": ((False, False), (None, None), (0.82, 0.78), (0.30, 0.33)),
+    "actuator_weak_supply": ((True, True), (0.82, 7.11), (1.45, 1.45), (1.25, 1.28)),
+}
+
+
+@pytest.mark.slow
+def test_study_diagnosis_is_the_readmes_table(tmp_path):
+    """``hil study diagnosis --out DIR`` (16 lockstep runs, ~30 s): the README's table. Deterministic: half a unit
+    of the printed last digit; the confirmation times to the cycle."""
+    assert main(["study", "diagnosis", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "diagnosis.json").read_text())
-    assert data["false_alarms"] == 0 and data["fault_runs"] == 1 and data["detected"] == 1
-    run = data["faults"]["actuator_weak_supply@initial-error"]
-    assert run["confirmed"] is True and run["predictor_rms_bar"] > 0.5
-    assert data["healthy"]["passenger-load"]["confirmed"] is False
+    assert (data["false_alarms"], data["detected"], data["fault_runs"]) == (0, 3, 10)
+    healthy = data["healthy"]
+    assert list(healthy) == ["paper-constant", "paper-torque-error", "paper-combined", "passenger-load",
+                             "initial-error", "slip-steps"]
+    assert not any(r["confirmed"] for r in healthy.values())
+    ratios = [r["max_ratio"] for r in healthy.values()]
+    rms = [r["predictor_rms_bar"] for r in healthy.values()]
+    assert min(ratios) == pytest.approx(0.42, abs=0.005) and max(ratios) == pytest.approx(0.77, abs=0.005)
+    assert min(rms) == pytest.approx(0.085, abs=5e-4) and max(rms) == pytest.approx(0.132, abs=5e-4)
+    for fault, readme in README_FAULTS.items():
+        for i, profile in enumerate(("initial-error", "paper-combined")):
+            run = data["faults"][f"{fault}@{profile}"]
+            confirmed, at_s, ratio, rms_bar = (column[i] for column in readme)
+            assert run["confirmed"] is confirmed, (fault, profile)
+            if at_s is None:
+                assert run["confirmed_at_s"] is None, (fault, profile)
+            else:
+                assert run["confirmed_at_s"] == pytest.approx(at_s, abs=1e-6), (fault, profile)
+            assert run["max_ratio"] == pytest.approx(ratio, abs=0.005), (fault, profile)
+            assert run["predictor_rms_bar"] == pytest.approx(rms_bar, abs=0.005), (fault, profile)
 
 
 def test_unknown_fault_variation_is_bad_input(tmp_path, capsys):
