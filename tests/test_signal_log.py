@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from hil.core.config import load_bench_config
+from hil.core.observer_design_setup import design_estimators
 from hil.core.observer_setup import build_observers
 from hil.core.recorder import read_signals_csv
 from hil.core.scenario import load_scenario, scenario_from_mapping
@@ -87,7 +88,7 @@ class _ZeroEstimator:
 def test_an_added_estimator_gets_its_column_and_changes_no_other(tmp_path):
     scenario = scenario_from_mapping({"name": "more", "duration_s": 2.0}, "<test>")
     plain = run_lockstep(CFG, scenario, None)
-    estimators = build_observers(CFG, load_tcu_actuator_model(CFG)) + [_ZeroEstimator()]
+    estimators = build_observers(CFG, design_estimators(CFG, load_tcu_actuator_model(CFG))) + [_ZeroEstimator()]
     more = run_lockstep(CFG, scenario, str(tmp_path), estimators=estimators)
     on_disk = read_signals_csv(str(tmp_path / "signals.csv"))
     assert list(more.signals) == list(on_disk) == list(plain.signals)[:-4] + ["pressure_zero_bar"] + \
