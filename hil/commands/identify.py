@@ -99,7 +99,7 @@ def run_identify(args) -> int:
     cfg = load_bench_config(args.config)
     out = args.out
     os.makedirs(out, exist_ok=True)
-    notes = []
+    notes: list[str] = []
     center = args.offset if args.center is None else args.center
     use_staircase = bool(args.static_from_staircase)
     if use_staircase and args.from_csv:
@@ -155,7 +155,7 @@ def run_identify(args) -> int:
         excitation["staircase"] = staircase_info
     extra = {"excitation": excitation, "source": source}
     steady = None
-    if map_u is not None:
+    if map_u is not None and map_p is not None:
         steady = ident.steady_state_comparison(result, map_u, map_p)
         extra["steady_state"] = {
             "map_duty_pct": [float(x) for x in map_u],
