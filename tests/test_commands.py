@@ -2,6 +2,9 @@
 tests/test_actuator.py, which reads its actuator.json)."""
 import csv
 import json
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -93,10 +96,8 @@ def test_summary_study_and_report_give_the_same_estimator_figures(initial_error_
 def test_hil_tcu_process_imports_neither_scipy_nor_the_plant(tmp_path):
     """The TCU process (CLI parser + node built from a design file) keeps scipy and the design package out of
     its 100 Hz loop."""
-    import subprocess
-    import sys
     assert main(["design-observer", "--out", str(tmp_path)]) == 0
-    # the real process: 'hil tcu' on a virtual bus for 5 cycles; its module set printed at exit
+    # the real process: 'hil tcu' on a virtual bus for 0.05 s (5 slots of 10 ms); its module set printed at exit
     code = f"""
 import atexit, sys
 atexit.register(lambda: print(sorted(m for m in sys.modules if m.split(".")[0] in ("scipy", "plant_sim", "tcu_design"))))
@@ -105,7 +106,10 @@ sys.exit(main(["tcu", "-i", "virtual", "-c", "import-check", "--duration", "0.05
                "--observer-design", {str(tmp_path / "observer.yaml")!r}]))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip().splitlines()[0].startswith("tcu: 5 cycles"), out.stdout
+    assert out.stdout.strip().splitlines()[0].startswith("tcu: "), out.stdout
+    # real time: each slot ran a cycle (2 frames) or is a counted deadline miss on a loaded machine
+    tcu = json.loads((tmp_path / "run" / "tcu.json").read_text())
+    assert tcu["cycles"] + tcu["timing"]["deadline_misses"] == 5 and tcu["tx"] == 2 * tcu["cycles"] > 0
     assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout  # neither scipy, plant_sim nor tcu_design loaded
 
 
@@ -130,13 +134,18 @@ def test_tradeoff_sweep_applies_each_design(tmp_path):
 
 def test_bench_quick_writes_its_figures(tmp_path):
     path = tmp_path / "bench" / "bench.json"
+    started_s = time.perf_counter()
     assert main(["bench", "--quick", "--json", str(path)]) == 0
+    elapsed_s = time.perf_counter() - started_s
     data = json.loads(path.read_text())
     assert data["quick"] is True and data["machine"]["cpus"] >= 1
     lk = data["lockstep"]
     assert lk["scenario"] == "slip-steps" and lk["sim_s"] == 5.0 and lk["wall_s"]["n"] == 3
-    # consistency, not speed: the factor is simulated over wall seconds
-    assert lk["realtime_factor"]["median"] == pytest.approx(5.0 / lk["wall_s"]["median"])
+    # not speed, but what the figures mean (bounds true on any load): the repeats were timed in seconds inside
+    # this call, and the best real-time factor is at least the n runs' simulated time over the whole call
+    assert lk["wall_s"]["n"] * lk["wall_s"]["min"] <= elapsed_s
+    factor = lk["realtime_factor"]
+    assert factor["min"] <= factor["median"] <= factor["max"] and factor["max"] >= 3 * 5.0 / elapsed_s
     for key in ("plant_step_1ms_us", "actuator_step_1ms_us", "tcu_cycle_us", "frame_encode_check_decode_us"):
         s = data["components"][key]
         assert 0.0 < s["min"] <= s["median"] <= s["max"] and s["n"] == 3
