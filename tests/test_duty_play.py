@@ -122,8 +122,10 @@ def test_static_prediction_ignores_the_play(play_result):
     grid = np.array([70.0, 50.0, 65.0])
     np.testing.assert_allclose(idf.static_prediction(ham, grid),
                                [idf.static_prediction(ham, [g])[0] for g in grid], rtol=1e-12)
-    assert idf.static_prediction(ham, [70.0])[0] == pytest.approx(
-        idf.static_gain(ham) * float(ham.static_input(np.array([70.0]))[0]))
+    # and it is where the model settles when the duty is held: 30 s of 70 % through play, phi and the linear part
+    settled = scipy.signal.lfilter(ham.b, ham.a, ham.input_signal(np.full(3000, 70.0)))[-1]
+    assert ham.play_halfwidth_pct == 1.0
+    assert idf.static_prediction(ham, [70.0])[0] == pytest.approx(settled, rel=1e-9)
 
 
 def test_bad_play_width_in_the_model_file_is_named(play_result, tmp_path):
