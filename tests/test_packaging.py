@@ -120,23 +120,29 @@ def test_scenario_name_is_the_packaged_scenario_and_a_path_is_a_file(tmp_path, m
     assert load_scenario(str(tmp_path / "slip-steps")).duration_s == 2.0
 
 
-@pytest.mark.parametrize("argv, extra", [
-    (["report", "RUN"], "plot"),
-    (["study", "paper", "--out", "OUT"], "plot"),
-    (["identify", "--out", "OUT"], "plot"),
-    (["plant-check", "--out", "OUT"], "plot"),
-    (["run", "--bus", "remote", "--duration", "1", "--out", "OUT"], "remote"),
-])
-def test_a_command_without_its_extra_fails_in_one_line_naming_it(argv, extra, tmp_path, monkeypatch, capsys):
-    for module in ("matplotlib", "can_remote"):
-        monkeypatch.setitem(sys.modules, module, None)  # importlib.util.find_spec -> None: "not installed"
-    argv = [str(tmp_path / a) if a in ("RUN", "OUT") else a for a in argv]
-    assert cli.main(argv) == 2
+def test_a_command_without_its_extra_fails_in_one_line_naming_it(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "can_remote", None)  # importlib.util.find_spec -> None: "not installed"
+    out = tmp_path / "OUT"
+    assert cli.main(["run", "--bus", "remote", "--duration", "1", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("error: ")
-    assert err.rstrip().endswith(f"pip install 'tcc-hil[{extra}]'")
-    out = tmp_path / "OUT"
+    assert err.rstrip().endswith("pip install 'tcc-hil[remote]'")
     assert not out.exists() or not any(out.iterdir())  # refused before any work
+
+
+def test_without_matplotlib_the_study_and_the_report_write_all_but_their_plots(tmp_path, monkeypatch, capsys):
+    """A plain 'pip install .' (no [plot]) runs 'hil study paper' and 'hil report': files and figures, no png."""
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    out = tmp_path / "study"
+    assert cli.main(["study", "paper", "--scenarios", "initial-error", "--out", str(out)]) in (0, 1)
+    study = json.loads((out / "study.json").read_text())
+    assert study["scenarios"]["initial-error"]["estimators"]["pred"]["samples"] > 0
+    assert not (out / "study.png").exists()
+    assert cli.main(["report", str(out / "initial-error")]) == 0
+    assert (out / "initial-error" / "report.md").exists() and not (out / "initial-error" / "report.png").exists()
+    notes = [line for line in capsys.readouterr().out.splitlines() if line.startswith("note: ")]
+    assert len(notes) == 2 and all(line.endswith("pip install 'tcc-hil[plot]')") for line in notes)
+    assert "study.png" in notes[0] and "report.png" in notes[1]
 
 
 def test_replay_of_an_mf4_log_without_asammdf_names_the_extra(tmp_path, monkeypatch, capsys):
@@ -166,3 +172,10 @@ def test_plain_install_in_a_fresh_venv_runs_from_any_directory(tmp_path):
     summary = json.loads((work / "X" / "summary.json").read_text())
     assert summary["scenario"] == "slip-steps" and summary["duration_s"] == 5.0
     assert summary["frames"]["rejected"] == 0
+    # the paper study too (one scenario to keep it short; no [plot] extra here: no study.png, one note)
+    proc = subprocess.run([str(venv / "bin" / "hil"), "study", "paper", "--scenarios", "initial-error", "--out", "Y"],
+                          cwd=work, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode in (0, 1), proc.stderr  # 1: the paper's acceptance targets missed (README)
+    study = json.loads((work / "Y" / "study.json").read_text())
+    assert study["scenarios"]["initial-error"]["convergence_s"] == pytest.approx(0.13, abs=0.005)
+    assert "note: " in proc.stdout and not (work / "Y" / "study.png").exists()

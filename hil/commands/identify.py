@@ -39,7 +39,7 @@ import os
 import numpy as np
 
 from hil.core.config import load_bench_config
-from hil.core.extras import require
+from hil.core.extras import available, plot_skipped
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import load_scenario, with_duration
 from hil.engines.lockstep import run_lockstep
@@ -95,7 +95,6 @@ def record_over_bus(cfg, schedule: np.ndarray, scenario) -> tuple[np.ndarray, np
 
 
 def run_identify(args) -> int:
-    require("matplotlib", "hil identify (identification.png)")
     cfg = load_bench_config(args.config)
     out = args.out
     os.makedirs(out, exist_ok=True)
@@ -165,7 +164,11 @@ def run_identify(args) -> int:
         }
     path = ident.write_model_yaml(result, os.path.join(out, MODEL_FILE), extra)
     _print(result, steady, path, notes)
-    _plot(result, steady, fit_u, fit_p, val_u, val_p, os.path.join(out, "identification.png"))
+    plot_path = os.path.join(out, "identification.png")
+    if available("matplotlib"):
+        _plot(result, steady, fit_u, fit_p, val_u, val_p, plot_path)
+    else:
+        print(plot_skipped(plot_path))
     return 0
 
 

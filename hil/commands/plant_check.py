@@ -10,7 +10,7 @@ import json
 import os
 
 from hil.core.config import load_bench_config
-from hil.core.extras import require
+from hil.core.extras import available, plot_skipped
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import Scenario
 from plant_sim.actuator_check import characterise, plot_characterisation
@@ -19,7 +19,6 @@ ACTUATOR_FILE = "actuator.json"
 
 
 def run_plant_check(args) -> int:
-    require("matplotlib", "hil plant-check (actuator.png)")
     cfg = load_bench_config(args.config)
     scenario = Scenario(variations=tuple(args.variation or ()), source="--variation")
     params = scenario_plant_params(cfg, scenario).actuator
@@ -30,7 +29,6 @@ def run_plant_check(args) -> int:
     with open(path, "w", encoding="utf-8") as fh:
         json.dump(result, fh, indent=2)
         fh.write("\n")
-    plot_characterisation(result, os.path.join(args.out, "actuator.png"))
     print(f"zero-pressure duty      {result['zero_pressure_duty_pct']:.2f} %")
     print(f"hysteresis width        {result['hysteresis_width_pct']:.2f} % duty")
     print(f"natural frequency       {result['natural_frequency_hz']:.2f} Hz, damping ratio {result['damping_ratio']:.3f}")
@@ -42,7 +40,13 @@ def run_plant_check(args) -> int:
     duty, up, down = result["map_duty_pct"], result["map_pressure_up_bar"], result["map_pressure_down_bar"]
     for i in range(0, len(duty), 5):
         print(f"  {duty[i]:5.1f}: {up[i]:6.3f} / {down[i]:6.3f}")
-    print(f"written {path} and actuator.png")
+    plot_path = os.path.join(args.out, "actuator.png")
+    if available("matplotlib"):
+        plot_characterisation(result, plot_path)
+        print(f"written {path} and actuator.png")
+    else:
+        print(f"written {path}")
+        print(plot_skipped(plot_path))
     return 0
 
 

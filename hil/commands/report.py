@@ -18,7 +18,7 @@ import numpy as np
 
 from hil.core import metrics, recorder
 from hil.core.config_loader import ConfigError
-from hil.core.extras import require
+from hil.core.extras import available, plot_skipped
 
 REPORT_FILE = "report.md"
 PLOT_FILE = "report.png"
@@ -162,14 +162,18 @@ def plot_run(signals: dict[str, np.ndarray], path: str, title: str) -> None:
 
 
 def run_report_cmd(args) -> int:
-    require("matplotlib", "hil report (report.png)")
     summary, signals = load_run(args.run_dir)
     text = render_markdown(args.run_dir, summary, signals)
     path = os.path.join(args.run_dir, REPORT_FILE)
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(text)
-    plot_run(signals, os.path.join(args.run_dir, PLOT_FILE), f"{summary.get('scenario', '')} ({summary.get('mode', '')})")
-    print(f"written {path} and {PLOT_FILE}")
+    plot_path = os.path.join(args.run_dir, PLOT_FILE)
+    if available("matplotlib"):
+        plot_run(signals, plot_path, f"{summary.get('scenario', '')} ({summary.get('mode', '')})")
+        print(f"written {path} and {PLOT_FILE}")
+    else:
+        print(f"written {path}")
+        print(plot_skipped(plot_path))
     return 0
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from hil.core import metrics, recorder
 from hil.core.config import load_bench_config
-from hil.core.extras import require
+from hil.core.extras import available, plot_skipped
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
@@ -61,7 +61,6 @@ def estimator_metrics(summary: dict) -> dict:
 
 
 def run_paper(args) -> int:
-    require("matplotlib", "hil study paper (study.png)")
     cfg = load_bench_config(args.config)
     os.makedirs(args.out, exist_ok=True)
     results, traces = {}, {}
@@ -88,7 +87,11 @@ def run_paper(args) -> int:
              "acceptance": _acceptance(results)}
     recorder.write_json(os.path.join(args.out, "study.json"), study)
     _print_table(results, study["acceptance"])
-    _plot(traces, os.path.join(args.out, "study.png"))
+    plot_path = os.path.join(args.out, "study.png")
+    if available("matplotlib"):
+        _plot(traces, plot_path)
+    else:
+        print(plot_skipped(plot_path))
     return 0 if all(study["acceptance"].values()) else 1  # 1: the study ran but missed its targets
 
 
