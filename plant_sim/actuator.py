@@ -27,7 +27,7 @@ Orifices are turbulent, ``Q = Cd A sqrt(2 dp / rho)``, with a laminar core below
 laminar and scale with the oil viscosity (``oil_temp_degC``; Walther/ASTM D341 fit through the 40 and
 100 degC viscosities), which is how temperature changes gain and time constants.
 
-Where the measured features come from (numbers: ``plant_sim.actuator_check.characterise``):
+Where the measured features come from (numbers: ``hil.studies.actuator_check.characterise``):
 
 * 0 bar near 60 % duty: the control-valve spring preload balances the solenoid pressure at 60 %;
 * a dead band at 0 bar, then a steep, nearly discontinuous rise (about 61-65 % rising): the spool must
@@ -107,7 +107,7 @@ def _r(default, lo, hi, doc=""):
 class ActuatorParams:
     """Nominal parameters of the truth actuator; every value is a guess unless a source is named.
 
-    "tuned so that ..." names the measured property (``plant_sim.actuator_check``) the value was set for.
+    "tuned so that ..." names the measured property (``hil.studies.actuator_check``) the value was set for.
     """
 
     # --- coil and PWM driver -------------------------------------------------------------------

@@ -1,6 +1,6 @@
 """Truth actuator (plant_sim.actuator): the measured properties DESIGN.md section 3 asks for.
 
-Every figure is measured on simulated time with the 1 ms stepper (plant_sim.actuator_check); no
+Every figure is measured on simulated time with the 1 ms stepper (hil.studies.actuator_check); no
 wall-clock assertions.  The characterisation is the README's command, ``hil plant-check --out DIR``, run once
 per module (about 6 s); its ``actuator.json`` is what the tests read.
 """
@@ -20,6 +20,14 @@ from hil.cli import main
 from hil.core.config import load_bench_config
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import Scenario
+from hil.studies.actuator_check import (
+    fit_second_order,
+    hysteresis_sweep,
+    hysteresis_width_pct,
+    slope_breaks_pct,
+    steady_state_map,
+    step_response,
+)
 from plant_sim.actuator import (
     IDX_SOLENOID,
     N_STATES,
@@ -27,14 +35,6 @@ from plant_sim.actuator import (
     ActuatorParams,
     actuator_output_bar,
     actuator_rhs,
-)
-from plant_sim.actuator_check import (
-    fit_second_order,
-    hysteresis_sweep,
-    hysteresis_width_pct,
-    slope_breaks_pct,
-    steady_state_map,
-    step_response,
 )
 from plant_sim.actuator_stepper import ActuatorStepper, actuator_initial_state
 

@@ -43,7 +43,7 @@ from hil.core.extras import available, plot_skipped
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import load_scenario, with_duration
 from hil.engines.lockstep import run_lockstep
-from plant_sim.actuator_check import steady_state_map
+from hil.studies.actuator_check import steady_state_map
 from tcu_design import identification as ident
 
 MODEL_FILE = "model.yaml"
@@ -225,7 +225,7 @@ def _print(result, steady, path, notes) -> None:
 
 
 def _plot(result, steady, fit_u, fit_p, val_u, val_p, path) -> None:
-    import matplotlib
+    import matplotlib  # optional extra [plot], heavy: imported only when a plot is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -13,7 +13,7 @@ from hil.core.config import load_bench_config
 from hil.core.extras import available, plot_skipped
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import Scenario
-from plant_sim.actuator_check import characterise, plot_characterisation
+from hil.studies.actuator_check import characterise, plot_characterisation
 
 ACTUATOR_FILE = "actuator.json"
 

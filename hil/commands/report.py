@@ -129,7 +129,7 @@ def render_markdown(run_dir: str, summary: dict, signals: dict[str, np.ndarray])
 
 
 def plot_run(signals: dict[str, np.ndarray], path: str, title: str) -> None:
-    import matplotlib
+    import matplotlib  # optional extra [plot], heavy: imported only when a plot is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -126,7 +126,7 @@ def _print_table(results: dict, acceptance: dict) -> None:
 
 
 def _plot(traces: dict, path: str) -> None:
-    import matplotlib
+    import matplotlib  # optional extra [plot], heavy: imported only when a plot is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -1,5 +1,7 @@
 """Bench measurements of the truth actuator (``plant_sim.actuator``), the way a test engineer would.
 
+A study of the plant, not part of it: the plant process never loads this (nor scipy).
+
 Everything runs on simulated time through :class:`~plant_sim.actuator_stepper.ActuatorStepper` at the
 plant step (1 ms), so the numbers are those of the model the plant actually integrates.  Pure functions:
 no CLI, no files except the PNG of :func:`plot_characterisation`.
@@ -23,6 +25,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.optimize import least_squares
 
 from plant_sim.actuator import (
     IDX_DISENGAGE,
@@ -204,8 +207,6 @@ def fit_second_order(t, p) -> tuple[float, float]:
     least-squares fit (``scipy.optimize.least_squares``) the unit-step response of
     ``w^2 / (s^2 + 2 zeta w s + w^2)`` over (w, zeta), started from the overshoot / peak-time estimate.
     """
-    from scipy.optimize import least_squares  # bench-side only; keeps scipy out of the plant process
-
     tt, y = _normalise(t, p)
     f0, z0 = overshoot_estimate(t, p)
     if not math.isfinite(f0):
@@ -314,7 +315,7 @@ def characterise(p: ActuatorParams, settle_s: float = 0.5, step_from_pct: float 
 
 def plot_characterisation(result: dict, path_png: str) -> None:
     """PNG with the up/down steady-state map (and the hysteresis sweep) and the step response."""
-    import matplotlib
+    import matplotlib  # optional extra [plot], heavy: imported only when a plot is drawn
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
