@@ -105,6 +105,23 @@ def test_slip_figures_by_hand():
     assert s.steady_rms == pytest.approx(math.sqrt(10 / 7), rel=1e-12) and s.steady_max_abs == 2.0
 
 
+def test_float_noise_on_the_target_is_not_a_target_change():
+    """A profile evaluated at sums of periods gives 119.99999999761 rpm where it means 120 (measured in
+    slip-steps at 16.02 s); read back from signals.csv (6 digits) the same sample is 120: both must see one
+    change, so a run scored in memory and from its file agree (a 0.1 rpm step is a change)."""
+    t = np.arange(19) * 0.5
+    target = np.where(t < 4.5, 50.0, 80.0)
+    target[10] = 80.0 - 2.4e-9  # 5.0 s: float noise
+    slip = target + 1.0
+    mode = np.full(19, float(TccMode.SLIP_CONTROL))
+    noisy = metrics.slip_figures({"t_s": t, "target_slip_rpm": target, "slip_rpm": slip, "mode": mode})
+    clean = metrics.slip_figures({"t_s": t, "target_slip_rpm": np.round(target, 6), "slip_rpm": slip, "mode": mode})
+    assert noisy.steady_samples == clean.steady_samples == 7  # 3.0-4.0 s and 7.5-9.0 s, as by hand above
+    target[12:] += 0.1  # a real step of 0.1 rpm (TargetSlip's CAN resolution) at 6.0 s
+    stepped = metrics.slip_figures({"t_s": t, "target_slip_rpm": target, "slip_rpm": slip, "mode": mode})
+    assert stepped.steady_samples == 4  # 3.0-4.0 s and 9.0 s
+
+
 def test_times_compare_with_a_tolerance():
     """Times as the cycle arithmetic gives them in memory and as signals.csv holds them (6 digits) select the
     same samples: 1 s after a start of 0.03 s is 1.03 s either way."""

@@ -48,6 +48,10 @@ HOLD_S = 0.5  # convergence: |error| within the band for this long
 DIVERGED_BAR = 10.0  # |error| beyond this at any scored sample: the estimator diverged
 SLIP_SETTLE_S = 2.0  # slip figures exclude the first seconds (start-up transient)
 STEADY_AFTER_STEP_S = 3.0  # "steady" slip error: samples whose target has not changed for this long
+# a target change is a step above this (rpm): far below TargetSlip's 0.1 rpm CAN resolution, far above the
+# float noise of a profile evaluated at sums of periods (1e-9 rpm) and signals.csv's 6 digits, so a run
+# scored in memory and the same run scored from its signals.csv see the same changes
+TARGET_CHANGE_RPM = 1e-3
 TIME_TOL_S = 1e-6  # time comparisons: a sample 1 s (or 3 s) after another counts whether t_s reads 1.03 from
 # signals.csv or 1.0299999999999998 from the cycle arithmetic in memory
 TRUTH_COLUMN = "pressure_true_bar"
@@ -199,7 +203,7 @@ def slip_figures(signals: dict[str, np.ndarray]) -> SlipFigures:
     target = signals["target_slip_rpm"]
     err = signals["slip_rpm"] - target
     in_control = (signals["mode"] == TccMode.SLIP_CONTROL) & (t >= t[0] + SLIP_SETTLE_S - TIME_TOL_S)
-    changed = np.r_[True, np.abs(np.diff(target)) > 1e-9]
+    changed = np.r_[True, np.abs(np.diff(target)) > TARGET_CHANGE_RPM]
     last_change = np.maximum.accumulate(np.where(changed, t, -np.inf))
     steady = in_control & (t - last_change >= STEADY_AFTER_STEP_S - TIME_TOL_S)
     e, s = err[in_control], err[steady]
