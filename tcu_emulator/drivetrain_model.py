@@ -5,6 +5,12 @@ clutch gain and damping. From the CAN signals it computes the known part of the 
 (DESIGN.md §4):  f = (T_e - T_p)/I_e - (T_t - T_l/(r_t r_f))/I_v   [rad/s^2],
 and the clutch pressure that would balance the engine at steady slip (the controller's feedforward).
 Speeds rad/s, torques N m, pressure bar.
+
+The applied clutch's damping fades in over the first ``damping_fade_bar`` of pressure (an open clutch
+transmits nothing), c_eff = c fade(P), fade(P) = min(max(P, 0) / damping_fade_bar, 1): the TCU's calibration
+of what the clutch does (``damping_fade``). ``f`` and the feedforward keep the full damping (the paper's
+model, which the robust, Luenberger and Kalman estimators use); the adaptive estimator
+(``tcu_emulator.adaptive_estimator``) models the fade.
 """
 from __future__ import annotations
 
@@ -24,6 +30,7 @@ class DrivetrainCalibration:
     vehicle_inertia_by_gear_kgm2: tuple[float, ...] = (1.04, 3.45, 8.01, 15.74)  # at the turbine, 1400 kg
     clutch_gain_nm_per_bar: float = field(default=27.5, metadata={"min": 1.0, "max": 200.0})
     damping_nms_per_rad: float = field(default=1.0, metadata={"min": 0.0, "max": 10.0})
+    damping_fade_bar: float = field(default=0.2, metadata={"min": 1e-3, "max": 2.0})  # damping fades in below
     # converter calibration: speed ratio grid, K [rpm/sqrt(N m)], torque ratio (drive side only)
     converter_speed_ratio: tuple[float, ...] = ()
     converter_k_rpm_per_sqrt_nm: tuple[float, ...] = ()
@@ -33,6 +40,14 @@ class DrivetrainCalibration:
     road_load_a2_n_per_mps2: float = 0.40  # 0.5 rho C_d A
     tire_radius_m: float = 0.30
     overall_ratio_by_gear: tuple[float, ...] = (11.487, 6.180, 4.042, 2.878)
+
+
+def damping_fade(pressure_bar: float, fade_bar: float) -> float:
+    """Share (0..1) of the clutch damping acting at ``pressure_bar``: min(max(P, 0) / fade_bar, 1)."""
+    if pressure_bar <= 0.0:
+        return 0.0
+    share = pressure_bar / fade_bar
+    return share if share < 1.0 else 1.0
 
 
 class DrivetrainModel:
