@@ -21,6 +21,15 @@ plant:
 plant_node:
   period_s: 0.01
   command_timeout_s: 0.1
+  # The rig's pressure transducer (plant_sim/pressure_sensor.py): BENCH_PressureSensor, bench-only, every
+  # period; 'hil identify' fits on it by default (--sensor none: on the truth, BENCH_PressureTrue). Guesses:
+  # a 0-10 bar transducer of the +-0.5 % FS class read by a 10-bit converter (9.8 mbar), with snubber/hose.
+  pressure_sensor:
+    publish: true
+    noise_sigma_bar: 0.01          # white Gaussian noise, RMS
+    quantisation_step_bar: 0.01    # converter step (mid-tread); 0: none (the frame's 1 mbar remains)
+    lag_time_constant_s: 0.002     # first-order lag at the plant step; 0: none
+    seed: 1
 
 tcu:
   cycle_s: 0.01

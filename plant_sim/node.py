@@ -4,6 +4,11 @@ The node is given, when it is built, its bus (any ``can.BusABC``; the bench may 
 logging wrapper in between), codec, the plant, its parameters and the stamp function for its frames'
 timestamps; the driver and road inputs come from ``environment(t_s) -> (throttle_pct, grade_pct, gear)``. If no valid TCC command arrives for
 ``command_timeout_s`` the duty falls to 0 % (the solenoid's unpowered state: clutch open).
+
+Bench frames (``publish_bench_frame``): ``BENCH_PressureTrue`` carries the true pressure (the truth estimates
+are scored against) and ``BENCH_PressureSensor`` the pressure as the rig's transducer gives it
+(``plant_sim.pressure_sensor``, ``pressure_sensor.publish``); the TCU receives neither for its control or
+estimation. The transducer's lag follows the true pressure at every plant step; it never changes the plant.
 """
 from __future__ import annotations
 
@@ -16,11 +21,13 @@ from tcc_can import messages
 from tcc_can.enums import TccMode
 
 from .actuator import solenoid_pressure_bar
+from .pressure_sensor import PressureSensor, PressureSensorParams
 from .torque_converter import RADPS_TO_RPM
 
 MSG_SPEEDS = messages.SPEEDS
 MSG_ENGINE_TORQUE = messages.ENGINE_TORQUE
 MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
+MSG_PRESSURE_SENSOR = messages.PRESSURE_SENSOR
 MSG_TCC_COMMAND = messages.TCC_COMMAND
 
 
@@ -29,6 +36,7 @@ class PlantNodeParams:
     period_s: float = field(default=0.01, metadata={"min": 0.001, "max": 0.1})
     command_timeout_s: float = field(default=0.1, metadata={"min": 0.01, "max": 10.0})
     publish_bench_frame: bool = True
+    pressure_sensor: PressureSensorParams = PressureSensorParams()
 
 
 def frames_carry_node_time(t_s: float) -> float:
@@ -50,6 +58,10 @@ class PlantNode:
         self.speeds_sender = codec.sender(MSG_SPEEDS)
         self.torque_sender = codec.sender(MSG_ENGINE_TORQUE)
         self.truth_sender = codec.sender(MSG_PRESSURE_TRUE)
+        self.sensor_sender = codec.sender(MSG_PRESSURE_SENSOR)
+        sensor = params.pressure_sensor
+        self.sensor = (PressureSensor(sensor, plant.params.step_s, plant.pressure_bar)
+                       if params.publish_bench_frame and sensor.publish else None)
         self.last_command_s = -math.inf
         self.tx_frames = 0  # frames handed to the bus
         self.engine_torque_estimate_nm = 0.0
@@ -74,7 +86,21 @@ class PlantNode:
     @property
     def saturated_signals(self) -> int:
         """Signal values sent clamped to their DBC range (or NaN sent as 0), over all this node's frames."""
-        return self.speeds_sender.saturated + self.torque_sender.saturated + self.truth_sender.saturated
+        return (self.speeds_sender.saturated + self.torque_sender.saturated + self.truth_sender.saturated
+                + self.sensor_sender.saturated)
+
+    def _advance(self, dt_s: float) -> None:
+        """Integrate ``dt_s`` (s); the transducer's lag, if it has one, follows every plant step."""
+        plant, sensor = self.plant, self.sensor
+        if sensor is None:
+            plant.advance(dt_s)
+        elif sensor.has_lag:
+            for _ in range(int(round(dt_s / plant.params.step_s))):  # as Plant.advance steps
+                plant.step()
+                sensor.track(plant.pressure_bar)
+        else:
+            plant.advance(dt_s)
+            sensor.track(plant.pressure_bar)
 
     def tick(self, t_s: float, publish: bool = True) -> None:
         """Read commands, advance the plant one period from ``t_s`` (s), publish at the period's end.
@@ -90,7 +116,7 @@ class PlantNode:
         plant.inputs.throttle_pct = throttle
         plant.inputs.grade_pct = grade
         plant.set_gear(gear)
-        plant.advance(self.params.period_s)
+        self._advance(self.params.period_s)
         if publish:
             self.publish(t_s + self.params.period_s)
 
@@ -110,3 +136,5 @@ class PlantNode:
                 "PressureTrue": out.pressure_bar,
                 "SolenoidPressure": solenoid_pressure_bar(plant.actuator.x),
                 "TccDutyApplied": plant.inputs.duty_pct}, t_s)
+            if self.sensor is not None:
+                self._send(self.sensor_sender, {"PressureSensed": self.sensor.sample()}, t_s)

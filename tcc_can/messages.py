@@ -9,8 +9,9 @@ SPEEDS = "PT_Speeds"  # plant -> TCU: slip, engine and turbine speed
 ENGINE_TORQUE = "PT_EngineTorque"  # plant -> TCU: the engine ECU's torque estimate, throttle, gear, speed
 TCC_COMMAND = "TCU_TccCommand"  # TCU -> plant: duty, mode, target slip
 OBSERVER = "TCU_Observer"  # TCU -> bench: the estimates
-PRESSURE_TRUE = "BENCH_PressureTrue"  # plant -> bench: the true pressure (a rig's sensor; never for control)
+PRESSURE_TRUE = "BENCH_PressureTrue"  # plant -> bench: the true pressure (for scoring; never for control)
+PRESSURE_SENSOR = "BENCH_PressureSensor"  # plant -> bench: the pressure as the rig's transducer gives it
 
-ALL = (SPEEDS, ENGINE_TORQUE, TCC_COMMAND, OBSERVER, PRESSURE_TRUE)
-PLANT_SENDS = (SPEEDS, ENGINE_TORQUE, PRESSURE_TRUE)
+ALL = (SPEEDS, ENGINE_TORQUE, TCC_COMMAND, OBSERVER, PRESSURE_TRUE, PRESSURE_SENSOR)
+PLANT_SENDS = (SPEEDS, ENGINE_TORQUE, PRESSURE_TRUE, PRESSURE_SENSOR)
 TCU_SENDS = (TCC_COMMAND, OBSERVER)

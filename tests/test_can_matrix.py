@@ -23,12 +23,23 @@ def _val_tables_in_dbc_text() -> dict[str, dict[int, str]]:
 
 def test_every_message_name_is_a_dbc_message_and_every_dbc_message_has_a_name():
     assert sorted(messages.ALL) == sorted(m.name for m in DB.messages)
-    assert len(set(messages.ALL)) == len(messages.ALL) == 5
+    assert len(set(messages.ALL)) == len(messages.ALL) == 6
     assert sorted(messages.PLANT_SENDS + messages.TCU_SENDS) == sorted(messages.ALL)
     for name in messages.PLANT_SENDS:
         assert DB.get_message_by_name(name).senders == ["PLANT"]
     for name in messages.TCU_SENDS:
         assert DB.get_message_by_name(name).senders == ["TCU"]
+
+
+def test_the_sensed_pressure_frame_is_for_the_bench_alone():
+    """BENCH_PressureSensor (the rig's transducer) is received by the bench only, E2E-protected, 10 ms."""
+    message = DB.get_message_by_name(messages.PRESSURE_SENSOR)
+    assert message.senders == ["PLANT"] and message.cycle_time == 10
+    assert {r for s in message.signals for r in s.receivers} == {"BENCH"}
+    spec = Codec(DB).spec(messages.PRESSURE_SENSOR)
+    assert spec.data_ids == tuple(range(176, 192)) and (spec.crc_signal, spec.counter_signal) == (
+        "PSensor_CRC", "PSensor_Counter")
+    assert message.get_signal_by_name("PressureSensed").scale == 0.001
 
 
 @pytest.mark.parametrize("enum_class", [TccMode, ObserverStatus])

@@ -1,7 +1,8 @@
 """``hil identify``: over the bus in lockstep, and offline from CSV with one-line errors on bad files.
 
-The bus identification runs once per module (``identified``, about 7 s); its ``model.yaml`` and printout are
-the README's identification table.
+The bus identification on the truth (``--sensor none``) runs once per module (``identified``, about 7 s); its
+``model.yaml`` and printout are the README's identification table and the shipped model. The default, on the
+rig's transducer with the plant's PWM ripple (``--sensor rig``), is pinned by a slow test.
 """
 import contextlib
 import dataclasses
@@ -32,7 +33,7 @@ def _identify(out, *flags):
 @pytest.fixture(scope="module")
 def identified(tmp_path_factory):
     out = tmp_path_factory.mktemp("identify")
-    code, model, printed = _identify(out)
+    code, model, printed = _identify(out, "--sensor", "none")
     return {"code": code, "model": model, "stdout": printed, "dir": out}
 
 
@@ -96,9 +97,9 @@ def test_identify_over_the_bus_then_the_tcu_runs_with_the_model(identified):
 
 
 def test_the_shipped_model_is_what_identify_writes(identified):
-    """``configs/actuator_model.yaml``, the model the TCU loads, is ``hil identify``'s model.yaml key for key
-    (README: ``cp runs/identify/model.yaml configs/actuator_model.yaml``): a change to the identification
-    shows here until the file is regenerated."""
+    """``configs/actuator_model.yaml``, the model the TCU loads, is ``hil identify --sensor none``'s model.yaml
+    key for key (README: ``cp runs/identify/model.yaml configs/actuator_model.yaml``): a change to the
+    identification shows here until the file is regenerated."""
     with open(load_bench_config().actuator_model_file, encoding="utf-8") as fh:
         assert identified["model"] == yaml.safe_load(fh)
 
@@ -145,7 +146,7 @@ def test_identify_with_a_play_operator_figures_are_the_readmes(tmp_path):
     """README identification table, last row, and "Hysteresis": ``hil identify --play-max-pct 4`` keeps
     h = 1.5 % (validation free-run MSE 0.0190 against 0.0238 bar^2 without play), 7.04 Hz, zeta 0.58. Half a unit
     of the last printed digit; 10-20 s (17 widths fitted)."""
-    code, data, _ = _identify(tmp_path, "--play-max-pct", "4")
+    code, data, _ = _identify(tmp_path, "--play-max-pct", "4", "--sensor", "none")
     assert code == 0
     ham, fit, val = data["hammerstein"], data["metrics"]["fit"], data["metrics"]["validation"]
     assert ham["play_halfwidth_pct"] == 1.5
@@ -159,3 +160,29 @@ def test_identify_with_a_play_operator_figures_are_the_readmes(tmp_path):
     # the play model that configs/play-model.yaml loads is this one
     with open(load_bench_config("configs/play-model.yaml").actuator_model_file, encoding="utf-8") as fh:
         assert data == yaml.safe_load(fh)
+
+
+@pytest.mark.slow
+def test_identify_on_the_rigs_transducer_figures_are_the_readmes(tmp_path):
+    """README "Identifying the actuator", the rig rows: the default ``hil identify`` fits BENCH_PressureSensor
+    (lag 2 ms, noise 0.01 bar, step 0.01 bar) of the plant with its PWM ripple on, and scores the models against
+    the sensed data and against the truth of the same run. Half a unit of the printed digit; ~12 s."""
+    code, data, printed = _identify(tmp_path)
+    assert code == 0
+    assert data["measurement"] == {"pressure": "BENCH_PressureSensor", "pwm_ripple": True, "sensor": {
+        "publish": True, "noise_sigma_bar": 0.01, "quantisation_step_bar": 0.01, "lag_time_constant_s": 0.002,
+        "seed": 1}}
+    sensed, truth = data["metrics"]["validation"], data["metrics_against_truth"]["validation"]
+    readme = {"mse_arx10": (0.00817, 0.01227), "mse_hammerstein": (0.01131, 0.02709),
+              "sim_mse_hammerstein": (0.03321, 0.03530)}
+    for key, (against_sensed, against_truth) in readme.items():
+        assert sensed[key] == pytest.approx(against_sensed, abs=5e-6), key
+        assert truth[key] == pytest.approx(against_truth, abs=5e-6), key
+    assert "residual against the truth (BENCH_PressureTrue)" in printed and "0.1308" in printed
+    # the data file holds what was fitted (on the 0.01 bar grid) and the truth beside it
+    rows = np.genfromtxt(tmp_path / "identification_data.csv", delimiter=",", names=True, dtype=None,
+                         encoding=None)
+    fit = rows["set"] == "fit"
+    assert np.max(np.abs(rows["pressure_bar"] * 100 - np.round(rows["pressure_bar"] * 100))) < 1e-6
+    error = (rows["pressure_bar"] - rows["pressure_true_bar"])[fit]
+    assert 0.01 < error.std() < 0.1  # noise plus what the lag takes off the ripple and the fast swings

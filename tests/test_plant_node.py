@@ -22,6 +22,6 @@ def test_catch_up_ticks_integrate_without_a_burst_of_frames():
         while (msg := rx.recv(timeout=0.05)) is not None:
             frames.append(msg)
         names = sorted(codec.database.get_message_by_frame_id(m.arbitration_id).name for m in frames)
-        assert names == ["BENCH_PressureTrue", "PT_EngineTorque", "PT_Speeds"]
-        assert node.tx_frames == 3
+        assert names == ["BENCH_PressureSensor", "BENCH_PressureTrue", "PT_EngineTorque", "PT_Speeds"]
+        assert node.tx_frames == 4
         assert node.plant.outputs().vehicle_speed_mps != speed_before  # the physics did advance

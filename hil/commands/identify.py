@@ -1,9 +1,15 @@
 """``hil identify``: excite the actuator over the bus, fit the paper's models, write ``model.yaml``.
 
 Over the bus (default, lockstep): the TCU node in identification mode sends a multisine duty schedule
-on ``TCU_TccCommand``; the plant applies it; the bench frame ``BENCH_PressureTrue`` (a rig pressure sensor)
-gives the measured pressure. Each realisation is played twice: the first period lets transients die, the
-second is recorded. Realisation A (seed) is the fitting set, B (seed + 1) the validation set.
+on ``TCU_TccCommand``; the plant applies it. Each realisation is played twice: the first period lets
+transients die, the second is recorded. Realisation A (seed) is the fitting set, B (seed + 1) the validation set.
+
+The measured pressure (``--sensor``): ``rig`` (default) is the data as a rig gives it, the bench frame
+``BENCH_PressureSensor`` (the transducer of ``plant_node.pressure_sensor``: lag, noise, quantisation) with the
+plant's PWM ripple on (``--pwm-ripple``, the actuator option ``pwm_ripple``: the coil sees the on/off PWM);
+the models are fitted to it and scored against it and against the truth (``BENCH_PressureTrue`` of the same
+run: ``metrics_against_truth`` in model.yaml). ``none`` fits the truth of the averaged plant, the experiment
+``configs/actuator_model.yaml`` (the TCU's default model) comes from.
 
 Excitation (paper Sec. 3: 50 sines in 0-10 Hz, N = 1024 at 100 Hz, "various combinations of amplitudes"):
 by default the line amplitudes fall as ``f^-1/2`` (``--line-amplitudes pink``: power per line ~ 1/f) and
@@ -34,16 +40,20 @@ bench; its second half is the validation set (no staircase: one-experiment fit).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 
 import numpy as np
 
+from hil.core.bench_pressure import BenchPressureRecord
 from hil.core.config import load_bench_config
 from hil.core.extras import available, plot_skipped
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import load_scenario, with_duration
 from hil.engines.lockstep import run_lockstep
 from hil.studies.actuator_check import steady_state_map
+from tcc_can import messages
+from tcc_can.codec import Codec
 from tcu_design import identification as ident
 
 MODEL_FILE = "model.yaml"
@@ -85,17 +95,39 @@ def staircase_schedule(lo_pct: float, hi_pct: float, step_pct: float, cycle_s: f
     return duty, levels, shifted, slice(first_sample, first_sample + duty.size)
 
 
-def record_over_bus(cfg, schedule: np.ndarray, scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Play ``schedule`` (one duty per 10 ms cycle) in lockstep; return (t_s, duty_pct, pressure_bar)."""
+SENSORS = ("rig", "none")  # --sensor: the rig's transducer (BENCH_PressureSensor), or the truth
 
+
+def record_over_bus(cfg, schedule: np.ndarray, scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Play ``schedule`` (one duty per 10 ms cycle) in lockstep; return ``(t_s, duty_pct, true_bar,
+    sensed_bar)``: the TCU's log (the truth it logs from ``BENCH_PressureTrue``) and what a bench logger
+    reads on ``BENCH_PressureSensor`` at the same times (NaN where the plant sends no sensor frame)."""
+    codec = Codec.from_dbc()
+    bench = BenchPressureRecord(codec, cfg.tcu.cycle_s)
     scenario = with_duration(scenario, len(schedule) * cfg.tcu.cycle_s)
-    result = run_lockstep(cfg, scenario, None, duty_schedule=[float(d) for d in schedule], write_files=False)
+    result = run_lockstep(cfg, scenario, None, codec=codec, duty_schedule=[float(d) for d in schedule],
+                          write_files=False, bench_listener=bench)
     signals = result.signals
-    return signals["t_s"], signals["duty_pct"], signals["pressure_true_bar"]
+    t = signals["t_s"]
+    return t, signals["duty_pct"], signals["pressure_true_bar"], bench.series(messages.PRESSURE_SENSOR, t)
+
+
+def with_pwm_ripple(cfg, on: bool):
+    """``cfg`` with the plant actuator's PWM ripple option set to ``on``."""
+    actuator = dataclasses.replace(cfg.plant.actuator, pwm_ripple=on)
+    return dataclasses.replace(cfg, plant=dataclasses.replace(cfg.plant, actuator=actuator))
 
 
 def run_identify(args) -> int:
     cfg = load_bench_config(args.config)
+    sensor = args.sensor
+    ripple = (sensor == "rig") if args.pwm_ripple is None else bool(args.pwm_ripple)
+    if args.from_csv and (args.pwm_ripple is not None or sensor != "rig"):
+        raise ValueError("--sensor and --pwm-ripple choose the bus experiment's data; a CSV holds its own")
+    if not args.from_csv and sensor == "rig" and not (cfg.plant_node.publish_bench_frame
+                                                      and cfg.plant_node.pressure_sensor.publish):
+        raise ValueError("--sensor rig needs the plant's BENCH_PressureSensor frame "
+                         "(plant_node.pressure_sensor.publish: true); or use --sensor none")
     out = args.out
     os.makedirs(out, exist_ok=True)
     notes: list[str] = []
@@ -114,6 +146,8 @@ def run_identify(args) -> int:
         raise ValueError("--staircase-range needs 0 <= LO < HI <= 100 and --staircase-step > 0")
     static_u = static_p = None
     staircase_info = None
+    truth = None  # (fit, validation) true pressure where the models are fitted to the sensor's reading
+    measurement = None
     if args.from_csv:
         t, u, p = ident.read_identification_csv(args.from_csv)
         dt = float(np.median(np.diff(t)))
@@ -130,16 +164,27 @@ def run_identify(args) -> int:
             duty, levels, windows, stair = staircase_schedule(lo, hi, args.staircase_step, cfg.tcu.cycle_s,
                                                               float(schedule[-1]), schedule.size)
             schedule = np.concatenate([schedule, duty])
-        t, u, p = record_over_bus(cfg, schedule, scenario)
+        if ripple != cfg.plant.actuator.pwm_ripple:
+            cfg = with_pwm_ripple(cfg, ripple)
+        t, u, p_true, p_sensed = record_over_bus(cfg, schedule, scenario)
+        p = p_sensed if sensor == "rig" else p_true
         dt = cfg.tcu.cycle_s
         fit_u, fit_p, val_u, val_p = u[fit], p[fit], u[val], p[val]
+        if sensor == "rig":
+            truth = (p_true[fit], p_true[val])
+        if sensor == "rig" or ripple:
+            measurement = {"pressure": messages.PRESSURE_SENSOR if sensor == "rig" else messages.PRESSURE_TRUE,
+                           "pwm_ripple": ripple}
+            if sensor == "rig":
+                measurement["sensor"] = dataclasses.asdict(cfg.plant_node.pressure_sensor)
         if use_staircase:
             static_u, static_p = levels, ident.staircase_means(p, windows)
             staircase_info = {"levels_pct": [float(x) for x in levels], "hold_s": STAIRCASE_HOLD_S,
                               "ramp_s": STAIRCASE_RAMP_S, "average_s": STAIRCASE_AVERAGE_S,
                               "order": "up then down, first level approached from below"}
         source = {"scenario": scenario.name, "bus": "lockstep virtual"}
-        ident_write_csv(os.path.join(out, DATA_FILE), t, u, p, fit, val, stair)
+        ident_write_csv(os.path.join(out, DATA_FILE), t, u, p, fit, val, stair,
+                        true_bar=p_true if sensor == "rig" else None)
         plant_params = scenario_plant_params(cfg, scenario)
         map_u = np.arange(40.0, 100.1, 1.0)
         map_p = steady_state_map(plant_params.actuator, map_u)
@@ -153,6 +198,14 @@ def run_identify(args) -> int:
     if staircase_info is not None:
         excitation["staircase"] = staircase_info
     extra = {"excitation": excitation, "source": source}
+    truth_metrics = None
+    if measurement is not None:
+        extra["measurement"] = measurement
+    if truth is not None:
+        truth_metrics = {"fit": ident.metrics_on(result, fit_u, truth[0]),
+                         "validation": ident.metrics_on(result, val_u, truth[1])}
+        extra["metrics_against_truth"] = {part: {k: (int(v) if k == "n_samples" else float(v))
+                                                 for k, v in m.items()} for part, m in truth_metrics.items()}
     steady = None
     if map_u is not None and map_p is not None:
         steady = ident.steady_state_comparison(result, map_u, map_p)
@@ -163,7 +216,7 @@ def run_identify(args) -> int:
             "error_at_75_90_pct": _errors_at(steady, (75.0, 90.0)),
         }
     path = ident.write_model_yaml(result, os.path.join(out, MODEL_FILE), extra)
-    _print(result, steady, path, notes)
+    _print(result, steady, path, notes, truth_metrics, measurement)
     plot_path = os.path.join(out, "identification.png")
     if available("matplotlib"):
         _plot(result, steady, fit_u, fit_p, val_u, val_p, plot_path)
@@ -181,26 +234,47 @@ def _errors_at(steady: dict, duties) -> dict:
     return out
 
 
-def ident_write_csv(path, t, u, p, fit: slice, val: slice, staircase: slice | None = None) -> None:
+def ident_write_csv(path, t, u, p, fit: slice, val: slice, staircase: slice | None = None,
+                    true_bar: np.ndarray | None = None) -> None:
+    """The experiment's data: ``t_s, duty_pct, pressure_bar`` (what was fitted; ``hil identify --from-csv``
+    reads it back), ``set``; with ``true_bar`` (fitted to a sensor's reading) also ``pressure_true_bar``."""
     role = np.full(len(t), "settle", dtype=object)
     role[fit] = "fit"
     role[val] = "validation"
     if staircase is not None:
         role[staircase] = "staircase"
     with open(path, "w", encoding="utf-8") as fh:
-        fh.write("t_s,duty_pct,pressure_bar,set\n")
-        for ti, ui, pi, ri in zip(t, u, p, role):
-            fh.write(f"{ti:.4f},{ui:.4f},{pi:.5f},{ri}\n")
+        if true_bar is None:
+            fh.write("t_s,duty_pct,pressure_bar,set\n")
+            for ti, ui, pi, ri in zip(t, u, p, role):
+                fh.write(f"{ti:.4f},{ui:.4f},{pi:.5f},{ri}\n")
+        else:
+            fh.write("t_s,duty_pct,pressure_bar,set,pressure_true_bar\n")
+            for ti, ui, pi, ri, qi in zip(t, u, p, role, true_bar):
+                fh.write(f"{ti:.4f},{ui:.4f},{pi:.5f},{ri},{qi:.5f}\n")
 
 
-def _print(result, steady, path, notes) -> None:
-    m = result.metrics
-    print(f"model written to {path}")
-    print("mean square one-step prediction residual (bar^2)   fit        validation   paper")
+def _print_metrics(title: str, m: dict) -> None:
+    print(f"{title:<50} fit        validation   paper")
     for key, paper in (("mse_arx10", "0.2376"), ("mse_reduced", "-"), ("mse_hammerstein", "0.1308")):
         print(f"  {key:<18} {m['fit'][key]:>28.5f} {m['validation'][key]:>12.5f}   {paper}")
     for key in ("sim_mse_arx10", "sim_mse_reduced", "sim_mse_hammerstein"):
         print(f"  {key:<18} {m['fit'][key]:>28.5f} {m['validation'][key]:>12.5f}")
+
+
+def _print(result, steady, path, notes, truth_metrics=None, measurement=None) -> None:
+    print(f"model written to {path}")
+    if measurement is not None:
+        sensor = measurement.get("sensor")
+        text = ("the rig's transducer (" + ", ".join(f"{k} {v:g}" for k, v in sensor.items()
+                                                     if k not in ("publish", "seed")) + ")") if sensor else "the truth"
+        print(f"fitted to {measurement['pressure']}: {text}; plant PWM ripple "
+              f"{'on' if measurement['pwm_ripple'] else 'off'}")
+    if truth_metrics is None:
+        _print_metrics("mean square one-step prediction residual (bar^2)", result.metrics)
+    else:
+        _print_metrics("residual against the sensed data (fitted) (bar^2)", result.metrics)
+        _print_metrics("residual against the truth (BENCH_PressureTrue) (bar^2)", truth_metrics)
     print(f"reduced 2nd order: {result.reduced.natural_frequency_hz:.2f} Hz, damping {result.reduced.damping:.3f}; "
           f"Hammerstein: {result.hammerstein_natural_frequency_hz:.2f} Hz, damping {result.hammerstein_damping:.3f}, "
           f"phi degree {result.hammerstein.degree}")
@@ -269,6 +343,11 @@ def add_subparser(subparsers) -> None:
     p.add_argument("--from-csv", help="fit recorded data (columns t_s, duty_pct, pressure_bar) instead")
     p.add_argument("--config")
     p.add_argument("--scenario", default="identification")
+    p.add_argument("--sensor", choices=SENSORS, default="rig",
+                   help="measured pressure: rig = BENCH_PressureSensor, the transducer of plant_node.pressure_sensor "
+                        "(default); none = the truth, BENCH_PressureTrue (how configs/actuator_model.yaml was made)")
+    p.add_argument("--pwm-ripple", action=argparse.BooleanOptionalAction, default=None,
+                   help="the plant's PWM ripple during the experiment (default: on with --sensor rig, off with none)")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--samples", type=int, default=1024)
     p.add_argument("--amplitude", type=float, default=30.0, help="multisine peak deviation from its centre (%% duty)")

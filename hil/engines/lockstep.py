@@ -10,6 +10,7 @@ import dataclasses
 import os
 import uuid
 
+import can
 import numpy as np
 
 from hil.core import recorder
@@ -39,9 +40,10 @@ class LockstepResult:
 
 def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec | None = None,
                  duty_schedule=None, model=None, estimators=None, plant_bench_frame: bool | None = None,
-                 write_files: bool = True) -> LockstepResult:
+                 write_files: bool = True, bench_listener: can.Listener | None = None) -> LockstepResult:
     """Run ``scenario`` in lockstep; write the run directory when ``out_dir`` is given (``signals.csv`` and
-    ``can.blf`` stream as the run goes), else keep the signals in memory (``signal_log.SignalStore``)."""
+    ``can.blf`` stream as the run goes), else keep the signals in memory (``signal_log.SignalStore``).
+    ``bench_listener`` gets every frame the CAN log gets (a bench logger: e.g. the bench-only frames)."""
     codec = codec or Codec.from_dbc()
     check_faults(scenario, codec)  # before any bus is opened
     channel = f"lockstep-{uuid.uuid4().hex[:12]}"
@@ -56,6 +58,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
     tcu_bus = open_bus(bus_cfg, lockstep=True)
     if can_log is not None:
         tcu_bus = recorder.LoggedBus(tcu_bus, can_log)
+    if bench_listener is not None:
+        tcu_bus = recorder.LoggedBus(tcu_bus, bench_listener)
     tcu_bus = with_faults(tcu_bus, scenario, codec, tcu_clock)
     try:
         clock = SimClock(0.0)

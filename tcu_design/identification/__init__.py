@@ -13,8 +13,8 @@ Offline numerics (scipy; the real-time side is :mod:`tcu_emulator.actuator_model
 * :mod:`.reduction` - :func:`reduce_arx`: balanced truncation to order 2 with band-limited Gramians.
 * :mod:`.conversion` - :func:`tustin_d2c` / :func:`tustin_c2d`, bilinear transform both ways.
 * :mod:`.responses` - prediction, simulation, frequency response, static gain.
-* :mod:`.pipeline` - :func:`identify`, everything at once; :func:`write_model_yaml`, the model file the
-  TCU loads.
+* :mod:`.pipeline` - :func:`identify`, everything at once; :func:`metrics_on`, its figures on other data
+  (the truth behind a sensor's reading); :func:`write_model_yaml`, the model file the TCU loads.
 
 The names below are re-exported so that ``from tcu_design import identification as idf; idf.multisine(...)``
 reaches every step.
@@ -34,6 +34,7 @@ from tcu_design.identification.pipeline import (
     IdentificationResult,
     actuator_from_result,
     identify,
+    metrics_on,
     result_to_dict,
     steady_state_comparison,
     write_model_yaml,
@@ -101,6 +102,7 @@ __all__ = [
     "static_prediction",
     "steady_state_comparison",
     "identify",
+    "metrics_on",
     "result_to_dict",
     "write_model_yaml",
     "actuator_from_result",

@@ -68,6 +68,14 @@ def _metrics(models: Mapping[str, DiscreteModel], u: np.ndarray, y: np.ndarray) 
     return out
 
 
+def metrics_on(result: IdentificationResult, duty_pct: Any, pressure_bar: Any) -> dict[str, float]:
+    """The three models' figures of ``result.metrics`` on other data of the same experiment (bar^2): e.g. the
+    true pressure where the models were fitted to a sensor's reading of it."""
+    models: dict[str, DiscreteModel] = {"arx10": result.arx, "reduced": result.reduced.model,
+                                        "hammerstein": result.hammerstein}
+    return _metrics(models, np.asarray(duty_pct, dtype=float), np.asarray(pressure_bar, dtype=float))
+
+
 def identify(
     fit_duty: Any,
     fit_pressure: Any,
