@@ -4,6 +4,7 @@ The README's closed-loop runs happen once per module, each with its run director
 (slip-steps, 30 s: ``slip_steps``, ~4 s) and ``hil run --lockstep --duration 60`` (``run_60s``, ~8 s). Lockstep is
 deterministic: the README's figures are pinned to half a unit of their last printed digit.
 """
+import dataclasses
 import json
 
 import can
@@ -181,8 +182,9 @@ def test_estimates_do_not_depend_on_the_bench_truth_frame():
 def test_values_clamped_to_the_dbc_range_are_counted_in_the_summary(tmp_path):
     """A target slip beyond the DBC range of TargetSlip (max 3276.7 rpm) is sent at the limit, once per cycle,
     and summary.json says how often; a normal run clamps nothing."""
-    scenario = scenario_from_mapping({"name": "clamp", "duration_s": 0.5,
-                                      "target_slip_rpm": [[0, 4000]]}, "<test>")
+    # beyond what a scenario file may ask (target slip up to 3000 rpm): the codec's clamp, not the loader's check
+    scenario = dataclasses.replace(scenario_from_mapping({"name": "clamp", "duration_s": 0.5}, "<test>"),
+                                   target_slip_rpm=((0.0, 4000.0),))
     summary = run_lockstep(CFG, scenario, str(tmp_path)).summary
     assert summary["frames"]["saturated"] == summary["cycles"] == 50
     normal = scenario_from_mapping({"name": "normal", "duration_s": 0.5}, "<test>")

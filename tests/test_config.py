@@ -56,7 +56,7 @@ def test_scenario_profiles_and_errors(tmp_path):
     s = load_scenario("slip-steps")
     target = s.target_slip()
     assert target(0.0) == 80 and target(12.0) == 40 and target(100.0) == 60
-    bad = _write(tmp_path, "name: x\ntarget_slip_rpm: [[0, 50], [-1, 40]]\n", "s.yaml")
+    bad = _write(tmp_path, "name: x\ntarget_slip_rpm: [[2, 50], [1, 40]]\n", "s.yaml")
     with pytest.raises(ConfigError, match=r"target_slip_rpm\[1\]: time goes backwards"):
         load_scenario(bad)
     bad = _write(tmp_path, "name: x\ngear: 7\n", "s2.yaml")

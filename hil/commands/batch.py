@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 import os
 
 from hil.core import recorder
@@ -30,7 +31,7 @@ from hil.core.config import ConfigError, load_bench_config, read_yaml, with_over
 from hil.core.config_loader import find_file
 from hil.core.faults import check_faults
 from hil.core.plant_assembly import scenario_plant_params
-from hil.core.scenario import load_scenario
+from hil.core.scenario import duration_problem, load_scenario
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
 from hil.studies.paper import estimator_metrics
@@ -63,8 +64,8 @@ def load_plan(path: str) -> dict:
         raise ConfigError(f"{path}: configs: expected a mapping of name -> config overrides")
     duration = data.get("duration_s")
     if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
-                                 or not duration > 0):
-        raise ConfigError(f"{path}: duration_s: expected a time > 0 s, got {duration!r}")
+                                 or not 0 < duration < math.inf):
+        raise ConfigError(f"{path}: duration_s: expected a time > 0 s, finite, got {duration!r}")
     jobs = []
     for scenario_name in scenarios:
         scenario = load_scenario(scenario_name)
@@ -89,6 +90,9 @@ def _prepare(config_path: str | None, plan_path: str, job: dict):
     scenario = load_scenario(job["scenario"])
     scenario = dataclasses.replace(scenario, variations=tuple(scenario.variations) + tuple(job["variations"]),
                                    duration_s=job["duration_s"] or scenario.duration_s)
+    problem = duration_problem(scenario.duration_s, cfg.tcu.cycle_s)
+    if problem:
+        raise ConfigError(f"{plan_path}: duration_s: {problem}")
     scenario_plant_params(cfg, scenario)  # unknown variations fail here, before any run
     check_faults(scenario, Codec.from_dbc())
     return cfg, scenario

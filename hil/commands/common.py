@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import os
+import shutil
 from dataclasses import replace
 
 import can
@@ -11,7 +13,8 @@ import can.cli
 import can.util
 
 from hil.core.bus import parse_bus_choice
-from hil.core.scenario import load_scenario, with_duration
+from hil.core.config_loader import ConfigError
+from hil.core.scenario import duration_problem, load_scenario, with_duration
 
 EXIT_OK, EXIT_CHECKS_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -27,6 +30,26 @@ class Parser(argparse.ArgumentParser):
 
 def default_out_dir() -> str:
     return os.path.join("runs", datetime.datetime.now().strftime("%Y%m%d-%H%M%S"))
+
+
+# what a refused start raises (the CLI's exit 2) and what a run that started has written
+REFUSALS = (ConfigError, UsageError, ValueError, OSError)
+RUN_DATA_FILES = ("signals.csv", "can.blf", "summary.json")
+
+
+@contextlib.contextmanager
+def removed_if_refused(out_dir: str):
+    """Run a command that writes ``out_dir``: if it is refused (bad input, ``REFUSALS``) before its run
+    started (no ``RUN_DATA_FILES`` written), the directory is removed again, if this command created it.
+    A directory that existed before, or one holding a run's data, is left as it is."""
+    existed = os.path.exists(out_dir)
+    try:
+        yield out_dir
+    except REFUSALS:
+        if not existed and os.path.isdir(out_dir) and not any(
+                os.path.exists(os.path.join(out_dir, name)) for name in RUN_DATA_FILES):
+            shutil.rmtree(out_dir, ignore_errors=True)
+        raise
 
 
 # -- bus selection ---------------------------------------------------------------------------------
@@ -83,11 +106,17 @@ def add_common(parser: argparse.ArgumentParser) -> None:
 
 
 def load_run_inputs(args, load_config):
-    """(config, scenario) from ``--config``, ``--scenario``, ``--duration``."""
+    """(config, scenario) from ``--config``, ``--scenario``, ``--duration``; the duration (flag or scenario
+    file) finite and at least one TCU cycle, checked before anything is written."""
     cfg = load_config(args.config)
+    if args.duration is not None:
+        problem = duration_problem(args.duration, cfg.tcu.cycle_s)
+        if problem:
+            raise UsageError(f"--duration: {problem}")
     scenario = with_duration(load_scenario(args.scenario), args.duration)
-    if args.duration is not None and args.duration <= 0:
-        raise UsageError(f"--duration must be > 0 s, got {args.duration}")
+    problem = duration_problem(scenario.duration_s, cfg.tcu.cycle_s)
+    if problem:
+        raise ConfigError(f"{scenario.source}: duration_s: {problem}")
     return cfg, scenario
 
 

@@ -15,6 +15,7 @@ from hil.commands.common import (
     default_out_dir,
     load_run_inputs,
     print_summary,
+    removed_if_refused,
 )
 from hil.core.bus import RemoteServer, bus_label, interface_exists, socketcan_available
 from hil.core.config import load_bench_config
@@ -25,6 +26,11 @@ from hil.engines.two_process import run_two_processes
 def cmd_run(args) -> int:
     cfg, scenario = load_run_inputs(args, load_bench_config)
     out = args.out or default_out_dir()
+    with removed_if_refused(out):  # a start refused on bad input leaves no run directory behind
+        return _run(args, cfg, scenario, out)
+
+
+def _run(args, cfg, scenario, out: str) -> int:
     if args.lockstep:
         if args.bus not in (None, "virtual") or getattr(args, "interface", None):
             raise UsageError("--lockstep runs both nodes on python-can virtual buses; drop --bus/-i")

@@ -16,6 +16,7 @@ from hil.commands.common import (
     bus_config_from_args,
     default_out_dir,
     load_run_inputs,
+    removed_if_refused,
 )
 from hil.core.tcu_config import load_tcu_config
 from hil.engines.realtime_tcu import run_tcu_realtime
@@ -28,7 +29,8 @@ def cmd_tcu(args) -> int:
                          "and give --observer-design DIR/observer.yaml (or set observer.design_file)")
     bus_cfg = bus_config_from_args(args, cfg.bus)
     out = args.out or default_out_dir()
-    result = run_tcu_realtime(cfg, scenario, bus_cfg, scenario.duration_s, out, args.observer_design)
+    with removed_if_refused(out):  # a start refused on bad input leaves no run directory behind
+        result = run_tcu_realtime(cfg, scenario, bus_cfg, scenario.duration_s, out, args.observer_design)
     print(f"tcu: {result['cycles']} cycles, {result['tx']} frames sent, results in {out}/")
     return EXIT_OK
 

@@ -14,6 +14,8 @@ import typing
 
 import yaml
 
+from hil.core import yaml_loader
+
 # The repository's configs/ is installed as the data package ``hil.configs`` (pyproject.toml: package-dir),
 # so these are the checkout's files in an editable install and the wheel's copies in any other.
 CONFIG_DIR = str(importlib.resources.files("hil.configs"))  # a directory: installed as files (pip)
@@ -46,10 +48,15 @@ def _convert(value, tp, where: str, source: str):
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{source}: {where}: expected a list, got {type(value).__name__}")
-        item_type = typing.get_args(tp)[0] if typing.get_args(tp) else float
-        if dataclasses.is_dataclass(item_type) or typing.get_origin(item_type) is tuple:
-            return tuple(_convert(v, item_type, f"{where}[{i}]", source) for i, v in enumerate(value))
-        return tuple(_convert(v, item_type, f"{where}[{i}]", source) for i, v in enumerate(value))
+        args = typing.get_args(tp) or (float, ...)
+        if args[-1] is Ellipsis:  # tuple[X, ...]: any length
+            item_types = [args[0]] * len(value)
+        else:  # tuple[X, Y]: exactly that many, e.g. a [low, high] range
+            if len(value) != len(args):
+                raise ConfigError(f"{source}: {where}: expected a list of {len(args)} values, got {len(value)}")
+            item_types = list(args)
+        return tuple(_convert(v, item_type, f"{where}[{i}]", source)
+                     for i, (v, item_type) in enumerate(zip(value, item_types)))
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{source}: {where}: expected true/false, got {value!r}")
@@ -105,16 +112,33 @@ def build(cls, mapping: dict | None, source: str, prefix: str = "", base=None):
 
 
 def read_yaml(path: str) -> dict:
-    """Read a YAML mapping; one-line ``ConfigError`` on a missing file or bad syntax."""
+    """Read a YAML mapping (``hil.core.yaml_loader``: YAML 1.2 numbers, duplicate keys refused); a missing,
+    unreadable or undecodable file, bad syntax or a key given twice is a one-line ``ConfigError`` naming
+    the file (and the line where YAML knows it)."""
     try:
         with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            data = yaml_loader.load(fh)
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a YAML file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a UTF-8 text file (byte 0x{exc.object[exc.start]:02x} at offset "
+                          f"{exc.start}): is it a YAML file?") from None
+    except yaml.reader.ReaderError as exc:  # a control character: binary data in a text file
+        raise ConfigError(f"{path}: not a YAML text file (character #x{exc.character:04x} at offset "
+                          f"{exc.position})") from None
+    except yaml_loader.DuplicateKeyError as exc:
+        mark = exc.problem_mark
+        raise ConfigError(f"{path}: line {mark.line + 1}: {exc.problem} (a key may be given once per "
+                          "mapping)") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}:{line} invalid YAML: {getattr(exc, 'problem', exc)}") from None
+        problem = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise ConfigError(f"{path}:{line} invalid YAML: {problem}") from None
     if data is None:
         return {}
     if not isinstance(data, dict):

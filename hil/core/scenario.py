@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import bisect
 import dataclasses
+import math
 import os
 from dataclasses import dataclass, field
 
 from hil.core.checks import checks_from_list
 from hil.core.config_loader import SCENARIO_DIR, ConfigError, build, read_yaml
 from hil.core.faults import faults_from_list
+from hil.core.node_faults import node_faults_from_list
 
 
 class Profile:
@@ -36,20 +38,45 @@ class Profile:
         return v[i - 1] + f * (v[i] - v[i - 1])
 
 
-def _profile_points(value, where: str, source: str) -> tuple[tuple[float, float], ...]:
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return ((0.0, float(value)),)
+# physical range of each profile's values: a throttle pedal's travel; a road's grade (the steepest public
+# roads are ~35 %); a TCC slip target from coast (negative) to about the converter's stall slip
+PROFILE_RANGES = {"throttle_pct": (0.0, 100.0), "grade_pct": (-40.0, 40.0), "target_slip_rpm": (-500.0, 3000.0)}
+PROFILE_TIME_MAX_S = 36000.0  # as a scenario's duration_s
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _profile_value(value, where: str, source: str, key: str) -> float:
+    lo, hi = PROFILE_RANGES[key]
+    if not math.isfinite(value):
+        raise ConfigError(f"{source}: {where}: must be finite, got {value!r}")
+    if not lo <= value <= hi:
+        raise ConfigError(f"{source}: {where}: {value!r} outside [{lo:g}, {hi:g}]")
+    return float(value)
+
+
+def _profile_points(value, key: str, source: str) -> tuple[tuple[float, float], ...]:
+    """A profile's ``[t_s, value]`` points (a number: one point at 0 s); times finite, from 0 s and never
+    backwards; values finite and inside ``PROFILE_RANGES[key]``. Errors name the file and the key."""
+    if _is_number(value):
+        return ((0.0, _profile_value(value, key, source, key)),)
     if isinstance(value, list) and value:
         points: list[tuple[float, float]] = []
         for i, point in enumerate(value):
-            if (not isinstance(point, (list, tuple)) or len(point) != 2
-                    or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in point)):
-                raise ConfigError(f"{source}: {where}[{i}]: expected [t_s, value]")
-            if points and point[0] < points[-1][0]:
-                raise ConfigError(f"{source}: {where}[{i}]: time goes backwards")
-            points.append((float(point[0]), float(point[1])))
+            where = f"{key}[{i}]"
+            if not isinstance(point, (list, tuple)) or len(point) != 2 or not all(_is_number(x) for x in point):
+                raise ConfigError(f"{source}: {where}: expected [t_s, value]")
+            t_s = point[0]
+            if not (math.isfinite(t_s) and 0.0 <= t_s <= PROFILE_TIME_MAX_S):
+                raise ConfigError(f"{source}: {where}: time must be finite, in [0, {PROFILE_TIME_MAX_S:g}] s, "
+                                  f"got {t_s!r}")
+            if points and t_s < points[-1][0]:
+                raise ConfigError(f"{source}: {where}: time goes backwards")
+            points.append((float(t_s), _profile_value(point[1], f"{where}[1]", source, key)))
         return tuple(points)
-    raise ConfigError(f"{source}: {where}: expected a number or a list of [t_s, value]")
+    raise ConfigError(f"{source}: {key}: expected a number or a list of [t_s, value]")
 
 
 @dataclass(frozen=True)
@@ -71,6 +98,7 @@ class Scenario:
     variations: tuple[str, ...] = ()
     plant: dict = field(default_factory=dict)
     faults: tuple = ()  # hil.faults.Fault entries: CAN faults injected on the bench wire
+    node_faults: tuple = ()  # hil.core.node_faults.NodeFault entries: nodes killed (real-time runs only)
     checks: tuple = ()  # hil.scenario_checks.Check entries: pass/fail criteria on summary.json
     tcu: TcuScenarioOptions = TcuScenarioOptions()
     source: str = "<defaults>"
@@ -102,11 +130,13 @@ def scenario_from_mapping(data: dict, source: str) -> Scenario:
         variations = [variations]
     if not isinstance(variations, (list, tuple)) or not all(isinstance(v, str) for v in variations):
         raise ConfigError(f"{source}: variations: expected a list of variation names")
-    faults = faults_from_list(data.pop("faults", None), source)
+    fault_list = data.pop("faults", None)
+    faults = faults_from_list(fault_list, source)
+    node_faults = node_faults_from_list(fault_list, source)
     checks = checks_from_list(data.pop("checks", None), source)
     scenario = build(Scenario, data, source)
     return Scenario(**{**scenario.__dict__, **profiles, "plant": plant, "variations": tuple(variations),
-                       "faults": faults, "checks": checks, "source": source})
+                       "faults": faults, "node_faults": node_faults, "checks": checks, "source": source})
 
 
 def load_scenario(name_or_path: str) -> Scenario:
@@ -123,3 +153,15 @@ def load_scenario(name_or_path: str) -> Scenario:
 
 def with_duration(scenario: Scenario, duration_s: float | None) -> Scenario:
     return scenario if duration_s is None else dataclasses.replace(scenario, duration_s=duration_s)
+
+
+def duration_problem(duration_s, cycle_s: float) -> str | None:
+    """Why ``duration_s`` (s) cannot be a run's length with a TCU cycle of ``cycle_s`` (s), or None: it must be
+    a finite number of at least one cycle."""
+    if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float)):
+        return f"expected a time in s, got {duration_s!r}"
+    if not math.isfinite(duration_s):
+        return f"must be finite, got {duration_s!r}"
+    if not duration_s >= cycle_s:
+        return f"{duration_s!r} s is shorter than one TCU cycle ({cycle_s:g} s)"
+    return None
