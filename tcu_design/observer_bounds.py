@@ -35,8 +35,10 @@ from tcu_emulator.linalg import expm
 from tcu_emulator.observer_records import REL_TOL, ObserverDesign, ObserverDesignError, check_residuals
 
 __all__ = [
+    "dc_trust",
     "decay_rate_per_s",
     "design_report",
+    "impulse_peak_gain",
     "nominal_convergence_time_s",
     "nominal_pressure_error_bound_bar",
     "peak_pressure_gain_bar_per_radps2",
@@ -56,7 +58,7 @@ def _level_to_bounds(design: ObserverDesign, v_level: float) -> dict[str, float]
     pinv = np.linalg.inv(design.p_matrix)
     return {
         "lyapunov_level": v_level,
-        "slip_radps": math.sqrt(v_level / design.p11),
+        "slip_radps": math.sqrt(v_level * pinv[0, 0]),
         "pressure_bar": math.sqrt(v_level * pinv[1, 1]),
     }
 
@@ -64,17 +66,26 @@ def _level_to_bounds(design: ObserverDesign, v_level: float) -> dict[str, float]
 def ultimate_bounds(design: ObserverDesign, eta: float | None = None) -> dict[str, float]:
     """Guaranteed ultimate error bounds for |W| <= rho and an exact actuator model (module doc).
 
-    ``eta=None`` uses the design's eta; ``eta=0`` gives the Luenberger bound.
+    ``eta=None`` uses the design's eta; ``eta=0`` gives the Luenberger bound. For the full design (K != 0) W
+    is matched only in the slip row; the rest, ``2 zeta23^T P22 K W <= 2 sqrt(V) c rho`` with
+    ``c = sqrt(K^T P22 K)``, adds to the level: ``sqrt(V) -> <= (c rho + sqrt(c^2 rho^2 + mu b)) / mu`` with
+    ``b = p11 rho eps / (2 m)`` (K = 0: ``V -> <= b / mu``).
     """
     eta = design.eta if eta is None else float(eta)
     mu, rho, p11 = decay_rate_per_s(design), design.rho_radps2, design.p11
     if eta <= 0.0:
-        level = 4.0 * p11 * rho**2 / mu**2
+        level = 4.0 * float(design.p_matrix[0, 0]) * rho**2 / mu**2
     else:
         m = eta / (p11 * rho) if rho > 0.0 else math.inf
         if m < 1.0 - REL_TOL:
             raise ObserverDesignError(f"eta = {eta} is below p11 * rho = {p11 * rho}: no robust bound")
-        level = p11 * rho * design.eps_radps / (2.0 * m * mu) if math.isfinite(m) else 0.0
+        b = p11 * rho * design.eps_radps / (2.0 * m) if math.isfinite(m) else 0.0
+        if design.is_block_diagonal:
+            level = b / mu
+        else:
+            k = np.array(design.sliding_gain)
+            c = math.sqrt(float(k @ np.array(design.p22) @ k))
+            level = ((c * rho + math.sqrt(c * c * rho * rho + mu * b)) / mu) ** 2
     return _level_to_bounds(design, level)
 
 
@@ -94,27 +105,42 @@ def nominal_convergence_time_s(design: ObserverDesign, initial_error: Sequence[f
     return 2.0 / decay_rate_per_s(design) * math.log(b0 / tol_bar)
 
 
+def impulse_peak_gain(a: np.ndarray, row: int) -> float:
+    """Peak-to-peak gain of x' = a x + e1 w to x[row]: the integral of |h(t)| dt of the impulse response.
+
+    A fine fixed-step integration (step 0.02 / |lambda_max|, 40 time constants of the slowest mode). For a
+    gain from W [rad/s^2]: [s] to the slip, [bar per rad/s^2] to the pressure.
+    """
+    ev = np.linalg.eigvals(a)
+    if not np.all(ev.real < 0.0):
+        raise ObserverDesignError(f"peak gain of a non-Hurwitz matrix (eigenvalues {np.round(ev, 6).tolist()})")
+    dt = 0.02 / float(np.abs(ev).max())
+    t_end = 40.0 / float(-ev.real.max())
+    n = int(math.ceil(t_end / dt))
+    phi = expm(a * dt)
+    x = np.zeros(a.shape[0])
+    x[0] = 1.0
+    h = np.empty(n + 1)
+    for i in range(n + 1):
+        h[i] = abs(x[row])
+        x = phi @ x
+    return float(dt * (h.sum() - 0.5 * (h[0] + h[-1])))
+
+
 def peak_pressure_gain_bar_per_radps2(design: ObserverDesign, boundary_layer: bool = False) -> float:
     """Peak-to-peak gain from W [rad/s^2] to the pressure error [bar]: integral of |h(t)| dt.
 
     ``h`` is the impulse response from the slip row to e2 of the linear error dynamics: A - LC
     (Luenberger; then ``rho`` times this is an exact worst-case bound), or, with
-    ``boundary_layer=True``, A - (L + eta/(p11 eps) e1) C (the robust observer while |e1| <= eps).
+    ``boundary_layer=True``, A - (L + eta/(p11 eps) [1, -K]) C (the robust observer while |e1| <= eps).
     """
-    a = design.a_observer
-    if boundary_layer:
-        a[0, 0] -= design.boundary_layer_gain_per_s
-    ev = np.linalg.eigvals(a)
-    dt = 0.02 / float(np.abs(ev).max())
-    t_end = 40.0 / float(-ev.real.max())
-    n = int(math.ceil(t_end / dt))
-    phi = expm(a * dt)
-    x = np.array([1.0, 0.0, 0.0])
-    h = np.empty(n + 1)
-    for i in range(n + 1):
-        h[i] = abs(x[1])
-        x = phi @ x
-    return float(dt * (h.sum() - 0.5 * (h[0] + h[-1])))
+    return impulse_peak_gain(design.a_boundary_layer if boundary_layer else design.a_observer, 1)
+
+
+def dc_trust(design: ObserverDesign) -> float:
+    """The share of a slow slip-row residual the sliding mode reads as pressure: beta k3 / (a2 + beta k3)."""
+    bk3 = design.beta_radps2_per_bar * design.sliding_gain[1]
+    return bk3 / (design.actuator.a2 + bk3)
 
 
 def design_report(design: ObserverDesign) -> dict[str, Any]:
@@ -135,6 +161,11 @@ def design_report(design: ObserverDesign) -> dict[str, Any]:
         "peak_pressure_error_boundary_layer_bar": design.rho_radps2
         * peak_pressure_gain_bar_per_radps2(design, boundary_layer=True),
         "checks": check_residuals(design),
+        "robust_design": "blockdiag" if design.is_block_diagonal else "full",
+        "switching_direction": design.switching_direction,
+        "eigenvalues_sliding_pressure": [[float(e.real), float(e.imag)]
+                                         for e in np.linalg.eigvals(design.a22_sliding)],
+        "dc_trust": dc_trust(design),
     }
 
 
@@ -146,7 +177,7 @@ def plain_report(report: Mapping[str, Any]) -> dict[str, Any]:
             return {str(k): conv(x) for k, x in v.items()}
         if isinstance(v, (list, tuple, np.ndarray)):
             return [conv(x) for x in v]
-        if v is None or isinstance(v, bool):
+        if v is None or isinstance(v, (bool, str)):
             return v
         return float(v)
 

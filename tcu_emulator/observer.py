@@ -2,12 +2,12 @@
 
 The continuous observer (see ``tcu_design.observer_design``)::
 
-    x^' = A x^ + B v + [f, 0, 0] + L e + [eta/p11 sat(e/eps), 0, 0],    e = y - x^1
+    x^' = A x^ + B v + [f, 0, 0] + L e + eta/p11 g sat(e/eps),    e = y - x^1,  g = p11 P^-1 C^T
 
-is rewritten around its boundary-layer form. With ``k = eta/(p11 eps)`` and the dead zone
-``dz(e) = e - eps sat(e/eps)`` (zero for |e| <= eps)::
+(``g = e1`` for the block-diagonal P, ``[1, -K]`` for the full one) is rewritten around its boundary-layer
+form. With ``k = eta/(p11 eps)`` and the dead zone ``dz(e) = e - eps sat(e/eps)`` (zero for |e| <= eps)::
 
-    x^' = A_in x^ + B v + [f, 0, 0] + L_in y - k [dz(e), 0, 0],    A_in = A - L_in C,  L_in = L + k e1
+    x^' = A_in x^ + B v + [f, 0, 0] + L_in y - k g dz(e),    A_in = A - L_in C,  L_in = L + k g
 
 Discretisation (one ``step`` = ``dt_s``, split into ``substeps`` of ``h``):
 
@@ -99,8 +99,12 @@ class RobustObserver:
         self.hold = hold
         self.boundary_layer_gain_per_s = eta / (design.p11 * design.eps_radps)
         k = self.boundary_layer_gain_per_s
+        block_diagonal = design.is_block_diagonal
         l_in = design.l_vector.copy()
-        l_in[0] += k
+        if block_diagonal:
+            l_in[0] += k
+        else:  # the switching term's direction p11 P^-1 C^T = [1, -K]
+            l_in += k * design.switching_direction
         a_in = design.a_matrix
         a_in[:, 0] -= l_in
         if eta == 0.0:
@@ -112,9 +116,11 @@ class RobustObserver:
             n_sub = int(substeps)
         self.substeps = n_sub
         h = self.dt_s / n_sub
-        b_in = np.column_stack([design.b_vector, [1.0, 0.0, 0.0], l_in])  # inputs (v, f, y)
-        phi, g0, g1 = foh_matrices(a_in, b_in, h)
-        g = k * g0[:, 1]  # dead-zone correction vector: k * Gamma0 e1
+        columns = [design.b_vector, [1.0, 0.0, 0.0], l_in]  # inputs (v, f, y)
+        if not block_diagonal:
+            columns.append(design.switching_direction)  # the dead zone's direction
+        phi, g0, g1 = foh_matrices(a_in, np.column_stack(columns), h)
+        g = k * (g0[:, 1] if block_diagonal else g0[:, 3])  # dead-zone correction vector: k Gamma0 [1, -K]
         c = 0.5 * float(g[0])
         if not c < 1.0:
             raise ValueError(f"substep too long for the boundary-layer gain (c = {c:.3f} >= 1): add substeps")

@@ -31,9 +31,12 @@ from tcu_emulator.observer_records import (
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
 
 
-def design_for_gear(cfg: TcuSideConfig, model, gear: int) -> ObserverDesign:
-    """One gear's robust observer: the model's continuous form (``observer.model``) and the configured ranges."""
+def design_for_gear(cfg: TcuSideConfig, model, gear: int, robust_design: str | None = None) -> ObserverDesign:
+    """One gear's robust observer: the model's continuous form (``observer.model``) and the configured ranges;
+    ``robust_design`` overrides ``observer.robust_design`` (the Luenberger observer keeps ``blockdiag``)."""
     oc = cfg.observer
+    if robust_design is not None:
+        oc = dataclasses.replace(oc, robust_design=robust_design)
     cal = cfg.calibration
     b1, b2, a1, a2, d = model.continuous(oc.model)
     i_v = cal.vehicle_inertia_by_gear_kgm2[gear - 1]
@@ -52,13 +55,24 @@ def design_for_gear(cfg: TcuSideConfig, model, gear: int) -> ObserverDesign:
         pressure_max_bar=oc.pressure_max_bar,
         vehicle_torque_max_nm=oc.vehicle_torque_max_nm)
     beta = mech.beta_radps2_per_bar
+    full = oc.robust_design == "full"
     options = ObserverOptions(p11=oc.p11_scale * 10.0 / beta**2, l1_per_s=oc.l1_per_s, eps_radps=oc.eps_radps,
-                              eta_margin=oc.eta_margin)
+                              eta_margin=oc.eta_margin, robust_design=oc.robust_design,
+                              dc_trust=oc.dc_trust if full else 0.0,
+                              band_gain_per_s=oc.band_gain_per_s if full else 0.0,
+                              boundary_layer=oc.boundary_layer,
+                              slip_resolution_radps=oc.slip_resolution_rpm * RADPS_PER_RPM)
     return design_observer(ActuatorTF(b1, b2, a1, a2, d), mech, ranges, options)
 
 
-def design_all_gears(cfg: TcuSideConfig, model) -> dict[int, ObserverDesign]:
-    return {gear: design_for_gear(cfg, model, gear) for gear in gears(cfg)}
+def design_all_gears(cfg: TcuSideConfig, model, robust_design: str | None = None) -> dict[int, ObserverDesign]:
+    return {gear: design_for_gear(cfg, model, gear, robust_design) for gear in gears(cfg)}
+
+
+def luenberger_designs(cfg: TcuSideConfig, model) -> dict[int, ObserverDesign]:
+    """The Luenberger observer's own designs (the paper's block-diagonal one, run with eta = 0) where the robust
+    observer's differ (``observer.robust_design`` other than blockdiag); else none (it shares the robust one's)."""
+    return {} if cfg.observer.robust_design == "blockdiag" else design_all_gears(cfg, model, "blockdiag")
 
 
 def kalman_designs(cfg: TcuSideConfig, observer_designs: dict[int, ObserverDesign]) -> dict[int, KalmanDesign]:
@@ -70,12 +84,16 @@ def kalman_designs(cfg: TcuSideConfig, observer_designs: dict[int, ObserverDesig
 def design_estimators(cfg: TcuSideConfig, model) -> EstimatorDesigns:
     """Observer and Kalman designs for every gear, as the design file would hold them."""
     observers = design_all_gears(cfg, model)
-    return EstimatorDesigns(observers, kalman_designs(cfg, observers))
+    return EstimatorDesigns(observers, kalman_designs(cfg, observers), luenberger=luenberger_designs(cfg, model))
 
 
-def write_designs(path: str, designs: dict[int, ObserverDesign], cfg: TcuSideConfig | None = None) -> None:
-    """Observer designs per gear (and, given ``cfg``, the Kalman designs) as YAML the TCU reads without scipy."""
+def write_designs(path: str, designs: dict[int, ObserverDesign], cfg: TcuSideConfig | None = None,
+                  luenberger: dict[int, ObserverDesign] | None = None) -> None:
+    """Observer designs per gear (and, given ``cfg``, the Kalman designs; given ``luenberger``, the Luenberger
+    observer's own designs) as YAML the TCU reads without scipy."""
     data = {"gears": {g: design_to_dict(d) for g, d in designs.items()}}
+    if luenberger:
+        data["luenberger"] = {g: design_to_dict(d) for g, d in luenberger.items()}
     if cfg is not None:
         data["kalman"] = {g: dataclasses.asdict(k) for g, k in kalman_designs(cfg, designs).items()}
     with open(path, "w", encoding="utf-8") as fh:

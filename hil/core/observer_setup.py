@@ -7,7 +7,7 @@ bench's own process (:mod:`hil.core.observer_design_setup`, which also writes th
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import yaml
 
@@ -27,6 +27,7 @@ class EstimatorDesigns:
 
     observers: dict[int, ObserverDesign]
     kalman: dict[int, KalmanDesign]
+    luenberger: dict[int, ObserverDesign] = field(default_factory=dict)  # none: the robust observer's designs
 
 
 def gears(cfg: TcuSideConfig) -> range:
@@ -34,16 +35,24 @@ def gears(cfg: TcuSideConfig) -> range:
     return range(1, len(cfg.calibration.vehicle_inertia_by_gear_kgm2) + 1)
 
 
-def read_design(path: str, gear: int) -> ObserverDesign:
+def read_design(path: str, gear: int, key: str = "gears") -> ObserverDesign:
     try:
         with open(path, encoding="utf-8") as fh:
             data = yaml.safe_load(fh)
     except FileNotFoundError:
         raise ConfigError(f"{path}: observer design file not found") from None
     try:
-        return ObserverDesign.from_dict(data["gears"][gear])
+        return ObserverDesign.from_dict(data[key][gear])
     except (KeyError, TypeError):
-        raise ConfigError(f"{path}: gears.{gear}: no observer design for gear {gear}") from None
+        raise ConfigError(f"{path}: {key}.{gear}: no observer design for gear {gear}") from None
+
+
+def read_luenberger(path: str, cfg: TcuSideConfig) -> dict[int, ObserverDesign]:
+    """The Luenberger observer's own designs (``luenberger:``, written where the robust design is not the
+    block-diagonal one); none if the file has no such key (it shares the robust observer's)."""
+    with open(path, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh) or {}
+    return {g: read_design(path, g, "luenberger") for g in gears(cfg)} if "luenberger" in data else {}
 
 
 def read_kalman(path: str) -> dict[int, KalmanDesign]:
@@ -57,17 +66,18 @@ def read_kalman(path: str) -> dict[int, KalmanDesign]:
 
 def read_estimator_designs(path: str, cfg: TcuSideConfig) -> EstimatorDesigns:
     """Every gear's observer design (re-checked on load) and the Kalman designs, from the design file."""
-    return EstimatorDesigns({g: read_design(path, g) for g in gears(cfg)}, read_kalman(path))
+    return EstimatorDesigns({g: read_design(path, g) for g in gears(cfg)}, read_kalman(path),
+                            luenberger=read_luenberger(path, cfg))
 
 
 def build_observers(cfg: TcuSideConfig, designs: EstimatorDesigns) -> list[GearScheduledObserver]:
     """The TCU's estimators, named (``signal_columns``): robust ``est``, Luenberger ``luen``, Kalman ``kf``;
-    each scheduled by the CAN gear over one design per gear; the Luenberger observer is the same design with
-    eta = 0. A further estimator is one more entry here (its log column comes by itself)."""
+    each scheduled by the CAN gear over one design per gear; the Luenberger observer is the paper's
+    block-diagonal design with eta = 0 (the robust one's where that is block-diagonal too). A further estimator is one more entry here (its log column comes by itself)."""
     dt = cfg.tcu.cycle_s
     robust = GearScheduledObserver(ROBUST, {g: RobustObserver(d, dt) for g, d in designs.observers.items()})
     luenberger = GearScheduledObserver(LUENBERGER, {g: RobustObserver(d, dt, eta_override=0.0)
-                                                    for g, d in designs.observers.items()})
+                                                    for g, d in (designs.luenberger or designs.observers).items()})
     return [robust, luenberger, build_kalman(designs.kalman)]
 
 

@@ -58,6 +58,16 @@ class ObserverConfig:
     p11_scale: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e4})
     eps_radps: float = field(default=0.5, metadata={"min": 1e-4, "max": 100.0})
     eta_margin: float = field(default=1.2, metadata={"min": 1.0, "max": 100.0})
+    # the robust observer's Lyapunov structure (README "The observer"): blockdiag (the paper's: the switching term
+    # acts on the slip row only) | full (P full: blockdiag in sliding coordinates; the switching term reaches the
+    # pressure states, reading dc_trust of a slow slip-row residual as pressure; band_gain_per_s: extra x2 gain;
+    # both used by full only)
+    robust_design: str = "blockdiag"
+    dc_trust: float = field(default=0.0, metadata={"min": 0.0, "max": 0.99})
+    band_gain_per_s: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0e4})
+    # boundary layer: fixed (eps_radps) | noise (sized from the slip resolution and the torque-error bound)
+    boundary_layer: str = "fixed"
+    slip_resolution_rpm: float = field(default=0.1, metadata={"min": 0.0, "max": 100.0})
 
 
 @dataclass(frozen=True)
@@ -115,3 +125,7 @@ def check_tcu_consistency(cfg: TcuSideConfig, source: str, n_gears: int | None =
             raise ConfigError(f"{source}: observer.{key}: needs 0 <= low <= high, got [{lo}, {hi}]")
     if oc.model not in ("hammerstein", "reduced"):
         raise ConfigError(f"{source}: observer.model: {oc.model!r} is not hammerstein or reduced")
+    if oc.robust_design not in ("blockdiag", "full"):
+        raise ConfigError(f"{source}: observer.robust_design: {oc.robust_design!r} is not blockdiag or full")
+    if oc.boundary_layer not in ("fixed", "noise"):
+        raise ConfigError(f"{source}: observer.boundary_layer: {oc.boundary_layer!r} is not fixed or noise")

@@ -11,7 +11,7 @@ import time
 from hil.core import recorder
 from hil.core.bus import bus_label
 from hil.core.config import BenchConfig, BusConfig
-from hil.core.observer_design_setup import design_all_gears, write_designs
+from hil.core.observer_design_setup import design_all_gears, luenberger_designs, write_designs
 from hil.core.summary import PlantFacts, RunFacts, build_summary, merge_counts
 from hil.core.tcu_assembly import load_tcu_actuator_model
 from hil.engines.realtime_plant import PLANT_READY_FILE, PLANT_RESULT_FILE
@@ -59,7 +59,8 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
     """
     os.makedirs(out_dir, exist_ok=True)
     design_path = os.path.join(out_dir, "observer_design.yaml")
-    write_designs(design_path, design_all_gears(cfg, load_tcu_actuator_model(cfg)), cfg)
+    model = load_tcu_actuator_model(cfg)
+    write_designs(design_path, design_all_gears(cfg, model), cfg, luenberger_designs(cfg, model))
     plant_log = open(os.path.join(out_dir, "plant.log"), "wb")
     tcu_log = open(os.path.join(out_dir, "tcu.log"), "wb")
     ready = os.path.join(out_dir, PLANT_READY_FILE)
