@@ -28,6 +28,7 @@ from scipy.linalg import expm as scipy_expm
 from tcu_design.observer_bounds import (
     decay_rate_per_s,
     design_report,
+    impulse_peak_gain,
     nominal_convergence_time_s,
     peak_pressure_gain_bar_per_radps2,
     ultimate_bounds,
@@ -556,3 +557,115 @@ def test_verify_design_accepts_the_design(design):
     rep = design_report(design)
     assert rep["checks"]["lyapunov"] < 1e-12 and rep["checks"]["cross_term"] < 1e-12
     assert rep["ultimate_bound_robust"]["pressure_bar"] < rep["ultimate_bound_luenberger"]["pressure_bar"]
+
+
+# ---------------------------------------------------------------------------------------------
+# the full (non-block-diagonal) design and the boundary layer sized from the noise (README "The observer")
+
+FULL = ObserverOptions(robust_design="full", dc_trust=0.1, boundary_layer="noise")  # the bench's default
+
+
+@pytest.fixture(scope="module")
+def full_design() -> ObserverDesign:
+    return design_observer(ACT, MECH, UNC, FULL)
+
+
+def test_full_design_is_walcott_zak_with_a_full_p(full_design):
+    d = full_design
+    p, q = d.p_matrix, d.q_matrix
+    assert np.abs(p[0, 1:]).max() > 1e-3 * p[0, 0]  # not block-diagonal
+    assert np.linalg.eigvalsh(p).min() > 0.0 and np.linalg.eigvalsh(0.5 * (q + q.T)).min() > 0.0  # the LMI
+    # the switching term eta P^-1 C^T reaches the pressure states, along [1, -K]
+    np.testing.assert_allclose(d.p11 * np.linalg.solve(p, [1.0, 0.0, 0.0]), d.switching_direction, rtol=1e-9,
+                               atol=1e-12)
+    assert d.switching_direction[2] < 0.0 and d.sliding_gain[0] == 0.0
+    # sliding-mode pressure dynamics: s^2 + a1 s + a2 / (1 - dc_trust) (independent: the polynomial's roots)
+    expected = np.sort_complex(np.roots([1.0, ACT.a1, ACT.a2 / (1.0 - 0.1)]))
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(d.a22_sliding)), expected, rtol=1e-9)
+    assert design_report(d)["dc_trust"] == pytest.approx(0.1, rel=1e-12)
+    # boundary layer from the noise: 0.1 rpm / 2 + (10 N m / I_e) * peak gain of the linear loop to the slip
+    assert d.eps_radps == pytest.approx(0.05 * 2 * math.pi / 60 + 50.0 * impulse_peak_gain(d.a_observer, 0))
+    assert d.eps_radps == pytest.approx(1.504, abs=5e-4)
+    # the block-diagonal design is the K = 0 case of the same construction, to the last bit
+    bd = design_observer(ACT, MECH, UNC, ObserverOptions())
+    assert bd.is_block_diagonal and np.array_equal(bd.p_matrix, bd.p_sliding)
+    np.testing.assert_array_equal(bd.switching_direction, [1.0, 0.0, 0.0])
+    loaded = ObserverDesign.from_dict(yaml.safe_load(yaml.safe_dump(d.to_dict())))
+    assert loaded == d
+
+
+@pytest.mark.parametrize(
+    "key, change, match",
+    [
+        ("sliding_gain", lambda k: [k[0], -20.0], "A22 - K beta C2 are not Hurwitz"),
+        ("sliding_gain", lambda k: [k[0], k[1] * 1.01], "Lyapunov residual"),
+        ("p22", lambda p: [[p[0][0] * 1.01, p[0][1]], p[1]], "Lyapunov residual"),
+        ("gain_l", lambda g: [g[0], g[1], g[2] * 1.01], "differ from"),
+        ("gain_l", lambda g: [-10.0, g[1], g[2]], "must exceed -alpha \\+ beta k2"),
+        ("eta", lambda e: 0.5 * e, "below p11"),
+    ],
+)
+def test_full_design_stability_check_refuses_a_bad_design(full_design, key, change, match):
+    data = full_design.to_dict()
+    data[key] = change(data[key])
+    with pytest.raises(ObserverDesignError, match=match) as exc:
+        ObserverDesign.from_dict(data)
+    assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        (dict(robust_design="full", dc_trust=1.0), "dc_trust must be in"),
+        (dict(robust_design="full", band_gain_per_s=-1.0), "band_gain_per_s must be >= 0"),
+        (dict(dc_trust=0.1), "need robust_design 'full'"),
+        (dict(robust_design="lmi"), "robust_design must be one of"),
+        (dict(boundary_layer="auto"), "boundary_layer must be one of"),
+    ],
+)
+def test_full_design_options_refuse_in_one_line(options, match):
+    with pytest.raises(ObserverDesignError, match=match) as exc:
+        ObserverOptions(**options)
+    assert "\n" not in str(exc.value)
+
+
+def test_full_design_refuses_an_unstable_actuator():
+    with pytest.raises(ObserverDesignError, match="not Hurwitz") as exc:
+        design_observer(replace(ACT, a1=-5.0), MECH, UNC, FULL)
+    assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("gain", [1.15, 0.85])
+def test_full_design_beats_the_predictor_with_an_actuator_gain_error(design, full_design, gain):
+    """Linear model, exact mechanics, the actuator's gain 15 % off its model (constant): the block-diagonal
+    observer's sliding mode leaves the pressure error open loop (the predictor's, within 5 %), the full design
+    reads dc_trust = 0.1 of the slip residual as pressure: its slow error is (1 - 0.1) of the predictor's, so
+    its MSE about (1 - 0.1)^2 = 0.81 of the predictor's (measured 0.78 for both signs)."""
+    act_true = replace(ACT, b1=ACT.b1 * gain, b2=ACT.b2 * gain, d=ACT.d * gain)
+    est = [RobustObserver(full_design), RobustObserver(design), Predictor()]
+    data = simulate(est, actuator=act_true)
+    err = (data["p_est"] - data["p"])[:, 50:]
+    mse_full, mse_bd, mse_pred = np.mean(err**2, axis=1)
+    print(f"\ngain x{gain}: MSE full {mse_full:.3e}, blockdiag {mse_bd:.3e}, predictor {mse_pred:.3e} bar^2 "
+          f"(ratios {mse_full / mse_pred:.3f}, {mse_bd / mse_pred:.3f})")
+    assert mse_pred > 0.04  # the gain error is there: RMS > 0.2 bar
+    assert mse_full / mse_pred == pytest.approx(0.81, abs=0.05)
+    assert mse_full < 0.82 * mse_pred
+    assert mse_bd / mse_pred == pytest.approx(1.0, abs=0.05)
+
+
+def test_full_design_converges_from_one_bar_off(full_design):
+    obs = RobustObserver(full_design)
+    data = simulate([obs], pressure_offset_bar=1.0, duration_s=2.0)
+    err = np.abs(data["p_est"][0] - data["p"])
+    t = data["t"]
+    obs0 = RobustObserver(full_design)
+    obs0.reset(data["y"][0], data["p"][0] + 1.0, v=data["v"][0])
+    t_guaranteed = nominal_convergence_time_s(full_design, data["x0"] - np.array(obs0.state), 0.1)
+    above = np.nonzero(err > 0.1)[0]
+    t_measured = t[above[-1] + 1]
+    print(f"\nfull: |e| < 0.1 bar from t = {t_measured:.2f} s (guaranteed {t_guaranteed:.3f} s)")
+    assert err[0] == pytest.approx(1.0)
+    assert t_measured == pytest.approx(0.08, abs=0.005) and t_guaranteed <= 0.3
+    assert err[t >= t_guaranteed].max() < 0.1
+    assert err[t >= 1.0].max() < 2e-3
