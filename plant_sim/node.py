@@ -54,7 +54,7 @@ class PlantNode:
         self.environment = environment
         self.params = params
         self.stamp = stamp  # stamp(t_s): timestamp (s) of a frame sent at node time t_s (s)
-        self.receiver = codec.receiver([MSG_TCC_COMMAND])
+        self.receiver = codec.receiver([MSG_TCC_COMMAND], sends=messages.PLANT_SENDS)
         self.speeds_sender = codec.sender(MSG_SPEEDS)
         self.torque_sender = codec.sender(MSG_ENGINE_TORQUE)
         self.truth_sender = codec.sender(MSG_PRESSURE_TRUE)

@@ -32,9 +32,19 @@ REJECT_CRC = "crc"
 REJECT_COUNTER_REPEAT = "counter_repeat"
 REJECT_SEQUENCE = "sequence"
 REJECT_DECODE = "decode"
+REJECT_PLAUSIBILITY = "plausibility"  # E2E-valid, but values no car can have (the receiving node's check)
 # per-frame E2E check status for the supervision state machine (tcc_can.e2e)
 CHECK_STATUS_BY_REJECT = {REJECT_DLC: e2e.ERROR, REJECT_CRC: e2e.ERROR, REJECT_DECODE: e2e.ERROR,
-                          REJECT_COUNTER_REPEAT: e2e.REPEATED, REJECT_SEQUENCE: e2e.WRONGSEQUENCE}
+                          REJECT_COUNTER_REPEAT: e2e.REPEATED, REJECT_SEQUENCE: e2e.WRONGSEQUENCE,
+                          REJECT_PLAUSIBILITY: e2e.ERROR}
+
+# Reasons a received frame is ignored without being looked at (never decoded as one of ours); summary.json
+# reports counts by these names. The bench's matrix is 11-bit only: an extended (29-bit) frame is never ours,
+# whatever its ID's low bits say. Frames of DBC messages a node does not receive are ignored uncounted.
+IGNORE_UNKNOWN_ID = "unknown_id"  # an 11-bit ID that is not in the DBC
+IGNORE_EXTENDED_ID = "extended_id"  # a 29-bit ID
+IGNORE_OWN_ID = "own_id"  # a frame of a message this node sends itself: another sender on the bus uses its ID
+IGNORE_REASONS = (IGNORE_UNKNOWN_ID, IGNORE_EXTENDED_ID, IGNORE_OWN_ID)
 
 
 def load_database(path: str = DEFAULT_DBC_PATH) -> cantools.database.can.Database:
@@ -152,12 +162,15 @@ class FrameSender:
 
 @dataclass
 class ReceiveStats:
-    """Counts of received frames: accepted, rejected by reason, lost (counter gaps), ignored IDs."""
+    """Counts of received frames: accepted, rejected by reason, lost (counter gaps), ignored (all frames not
+    looked at, also those of DBC messages the node does not receive), ignored by reason (``IGNORE_REASONS``:
+    frames that do not belong on the bench's bus as this node sees it)."""
 
     accepted: int = 0
     ignored: int = 0
     lost: int = 0
     rejected_by_reason: Counter = field(default_factory=Counter)
+    ignored_by_reason: Counter = field(default_factory=Counter)
 
     @property
     def rejected(self) -> int:
@@ -171,14 +184,25 @@ class FrameReceiver:
     (a step > 1 counts its missing frames as lost), a step of 0 is a repeated frame, a larger step a wrong
     sequence (a gap or a jump: the counter cannot tell, so nothing is counted lost). A gap of 15 or 16
     frames reads as a repeat or as nothing; the E2E state machine and the input timeout catch those.
+
+    Only standard (11-bit) frames are ours: an extended frame is ignored (``extended_id``) whatever its ID,
+    so is an 11-bit ID outside ``known_ids`` (the DBC's; ``unknown_id``) or one of ``own_ids`` (what this
+    node sends; ``own_id``). ``plausibility(name, values)``: the receiving node's check of a decoded frame's
+    values, None if plausible, else why not; an implausible frame is rejected (``plausibility``), i.e. an
+    E2E ERROR for the supervision state machine, like a bad CRC.
     """
 
-    def __init__(self, specs: list[FrameSpec], max_delta_counter: int = 2):
+    def __init__(self, specs: list[FrameSpec], max_delta_counter: int = 2, known_ids=None, own_ids=(),
+                 plausibility=None):
         self._by_id = {spec.frame_id: spec for spec in specs}
+        self._known_ids = frozenset(self._by_id if known_ids is None else known_ids) | frozenset(self._by_id)
+        self._own_ids = frozenset(own_ids)
         self._last_counter: dict[int, int] = {}
         self._status: dict[str, str] = {}  # newest check status per message since take_status()
         self._last_reject = e2e.ERROR
         self.max_delta_counter = max_delta_counter
+        self.plausibility = plausibility
+        self.last_implausibility: str | None = None  # why the newest implausible frame was rejected
         self.stats = ReceiveStats()
 
     def take_status(self, name: str) -> str:
@@ -187,11 +211,28 @@ class FrameReceiver:
 
     def decode(self, msg: can.Message) -> tuple[str, dict] | None:
         """Return ``(message_name, physical_values)`` or ``None`` if ignored or rejected."""
+        if msg.is_extended_id:
+            self._ignore(IGNORE_EXTENDED_ID)
+            return None
         spec = self._by_id.get(msg.arbitration_id)
+        if spec is None:
+            if msg.is_error_frame or msg.is_remote_frame:
+                self.stats.ignored += 1
+            elif msg.arbitration_id in self._own_ids:
+                self._ignore(IGNORE_OWN_ID)
+            elif msg.arbitration_id not in self._known_ids:
+                self._ignore(IGNORE_UNKNOWN_ID)
+            else:  # a DBC message for the other nodes
+                self.stats.ignored += 1
+            return None
         result = self._check_and_decode(spec, msg)
-        if spec is not None and not (msg.is_error_frame or msg.is_remote_frame):
+        if not (msg.is_error_frame or msg.is_remote_frame):
             self._status[spec.name] = e2e.OK if result is not None else self._last_reject
         return result
+
+    def _ignore(self, reason: str) -> None:
+        self.stats.ignored += 1
+        self.stats.ignored_by_reason[reason] += 1
 
     def _reject(self, reason: str) -> None:
         self.stats.rejected_by_reason[reason] += 1
@@ -228,6 +269,12 @@ class FrameReceiver:
         except Exception:  # cantools raises various errors on malformed payloads
             self._reject(REJECT_DECODE)
             return None
+        if self.plausibility is not None:
+            problem = self.plausibility(spec.name, values)
+            if problem is not None:
+                self.last_implausibility = problem
+                self._reject(REJECT_PLAUSIBILITY)
+                return None
         stats.accepted += 1
         return spec.name, values
 
@@ -252,8 +299,12 @@ class Codec:
     def sender(self, name: str) -> FrameSender:
         return FrameSender(self.spec(name))
 
-    def receiver(self, names: list[str], max_delta_counter: int = 2) -> FrameReceiver:
-        return FrameReceiver([self.spec(n) for n in names], max_delta_counter)
+    def receiver(self, names: list[str], max_delta_counter: int = 2, sends=(), plausibility=None) -> FrameReceiver:
+        """A receiver of the messages ``names``; ``sends``: the messages the receiving node sends itself (a frame
+        of theirs on the bus comes from another sender); ``plausibility``: see ``FrameReceiver``."""
+        return FrameReceiver([self.spec(n) for n in names], max_delta_counter,
+                             known_ids={spec.frame_id for spec in self.specs.values()},
+                             own_ids={self.spec(n).frame_id for n in sends}, plausibility=plausibility)
 
     def bitrate(self) -> int:
         attributes = self.database.dbc.attributes if self.database.dbc else {}

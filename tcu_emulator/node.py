@@ -149,7 +149,7 @@ class TcuNode:
         self.inverse_map = None if actuator_model is None else InverseStaticMap(
             lambda duty: actuator_model.static_pressure_bar(duty, model_kind), params.duty_min_pct,
             params.duty_max_pct)
-        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_PRESSURE_TRUE])
+        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_PRESSURE_TRUE], sends=messages.TCU_SENDS)
         # AUTOSAR E2E supervision of the inputs the TCU acts on (the bench frame is log-only)
         self.e2e = {name: E2EStateMachine(params.e2e) for name in SUPERVISED_MESSAGES}
         self.e2e_state_cycles = {name: dict.fromkeys(STATES, 0) for name in SUPERVISED_MESSAGES}

@@ -12,6 +12,8 @@ import os
 import can
 import numpy as np
 
+from tcc_can.codec import IGNORE_REASONS
+
 CAN_LOG_FILE = "can.blf"
 
 
@@ -76,22 +78,28 @@ def read_signals_csv(path: str) -> dict[str, np.ndarray]:
 
 def frame_statistics(tx: int, receive_stats: list, saturated: int = 0) -> dict:
     """Merge the nodes' frame counters into the summary's ``frames`` object. ``receive_stats``: each node's
-    ``codec.ReceiveStats``, or its ``{"accepted", "lost", "rejected_by_reason"}`` as a node process writes
-    it; ``saturated``: signal values sent clamped to their DBC range (see ``codec.FrameSender``)."""
+    ``codec.ReceiveStats``, or its ``{"accepted", "lost", "rejected_by_reason", "ignored_by_reason"}`` as a
+    node process writes it; ``saturated``: signal values sent clamped to their DBC range (see
+    ``codec.FrameSender``). ``ignored_by_reason`` always holds every ``codec.IGNORE_REASONS`` key."""
     by_reason: dict[str, int] = {}
+    ignored: dict[str, int] = dict.fromkeys(IGNORE_REASONS, 0)
     rx = lost = 0
     for stats in receive_stats:
         if isinstance(stats, dict):
-            accepted, n_lost, reasons = (stats.get("accepted", 0), stats.get("lost", 0),
-                                         stats.get("rejected_by_reason", {}))
+            accepted, n_lost, reasons, ignored_reasons = (
+                stats.get("accepted", 0), stats.get("lost", 0), stats.get("rejected_by_reason", {}),
+                stats.get("ignored_by_reason", {}))
         else:
-            accepted, n_lost, reasons = stats.accepted, stats.lost, stats.rejected_by_reason
+            accepted, n_lost, reasons, ignored_reasons = (stats.accepted, stats.lost, stats.rejected_by_reason,
+                                                          stats.ignored_by_reason)
         rx += accepted + sum(reasons.values())
         lost += n_lost
         for reason, n in reasons.items():
             by_reason[reason] = by_reason.get(reason, 0) + n
+        for reason, n in ignored_reasons.items():
+            ignored[reason] = ignored.get(reason, 0) + n
     return {"tx": tx, "rx": rx, "rejected": sum(by_reason.values()), "rejected_by_reason": by_reason,
-            "lost": lost, "saturated": saturated}
+            "lost": lost, "saturated": saturated, "ignored_by_reason": ignored}
 
 
 def write_json(path: str, data: dict) -> None:

@@ -74,7 +74,8 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     result = {"ticks": ticks, "sim_time_s": sim_t, "tx": node.tx_frames - frames_dropped(bus), "failure": failure,
               "saturated": node.saturated_signals, "faults_injected": injected_faults(bus),
               "receive": {"accepted": node.receiver.stats.accepted, "lost": node.receiver.stats.lost,
-                          "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason)},
+                          "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason),
+                          "ignored_by_reason": dict(node.receiver.stats.ignored_by_reason)},
               "timing": {"period_us": period_statistics_us(scheduler.periods_us),
                          "deadline_misses": scheduler.deadline_misses}}
     if out_dir:

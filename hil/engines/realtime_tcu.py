@@ -65,7 +65,8 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
               "e2e": node.e2e_summary(), "faults_injected": injected_faults(bus),
               "diagnosis": node.monitor.summary() if node.monitor is not None else None,
               "receive": {"accepted": stats.accepted, "lost": stats.lost,
-                          "rejected_by_reason": dict(stats.rejected_by_reason)},
+                          "rejected_by_reason": dict(stats.rejected_by_reason),
+                          "ignored_by_reason": dict(stats.ignored_by_reason)},
               "timing": {"period_us": period_statistics_us(scheduler.periods_us),
                          "deadline_misses": scheduler.deadline_misses, "clock": "monotonic"},
               # the figures of what signals.csv holds (hil run's summary.json recomputes the same from it)
