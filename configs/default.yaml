@@ -4,7 +4,8 @@ bus:
   interface: virtual          # overridden by --bus / -i; 'hil run' without --lockstep needs remote or socketcan
   channel: tcc-hil
   bitrate: 500000
-  remote_url: ws://127.0.0.1:54701
+  remote_url: ""               # empty: 'hil run --bus remote' serves on a free loopback port (printed)
+  remote_token: ""             # optional: the bench's bus server admits only clients that know it
 
 plant:
   engine_inertia_kgm2: 0.2    # engine + flywheel + impeller + oil, 0.15-0.25 (guess)
@@ -71,6 +72,20 @@ variations:
   hot_oil: {plant: {actuator: {oil_temp_degC: 120.0}}}           # thinner oil: faster, lower gain at high duty
   cold_oil: {plant: {actuator: {oil_temp_degC: 20.0}}}
   pwm_ripple: {plant: {actuator: {pwm_ripple: true}}}             # coil sees the on/off 50 Hz PWM
+  # Actuator unit-to-unit spread: two production units other than the nominal one 'hil identify' saw. Every
+  # value is a guess inside a stated tolerance (README "Plant model variations"): spring load (catalogue
+  # class +-10 %, a valve spring select-fitted to +-2 %), solenoid exhaust orifice (+-2 % area: +-0.015 mm on
+  # 1.4 mm), coil resistance (+-1.5 %), control-valve friction (+40 / -30 %: finish, clearance), feed-edge
+  # overlap (+-0.01 mm), dashpot orifice (+-10-15 %), apply-side leak (x0.8 / x1.25: clearance^3) and the
+  # converter's compliance (+-15 %). Measured with hil plant-check --variation NAME.
+  actuator_unit_b:   # reads high: zero pressure at a lower duty, more gain, faster, more friction
+    plant: {actuator: {cv_spring_preload_N: 8.6044, sol_exhaust_area_mm2: 1.57, coil_resistance_ohm: 11.88,
+                       cv_coulomb_friction_N: 0.868, cv_overlap_mm: 0.07, cv_dashpot_N_s_per_m: 324.0,
+                       engage_drain_lpm_per_bar: 0.28, chamber_bulk_modulus_bar: 1150.0}}
+  actuator_unit_c:   # reads low: zero pressure at a higher duty, less gain, wider dead band, less friction
+    plant: {actuator: {cv_spring_preload_N: 8.9556, sol_exhaust_area_mm2: 1.63, coil_resistance_ohm: 12.18,
+                       cv_coulomb_friction_N: 0.434, cv_overlap_mm: 0.09, cv_dashpot_N_s_per_m: 414.0,
+                       engage_drain_lpm_per_bar: 0.4375, chamber_bulk_modulus_bar: 850.0}}
   torque_error: {plant: {engine: {estimate_random_nm: 10.0}}}     # ECU estimate +-10 N m uniform
   # actuator faults (hil study diagnosis): what the on-board monitor should find
   actuator_leak: {plant: {actuator: {engage_drain_lpm_per_bar: 1.4}}}         # apply-side leak x4 (worn seal)

@@ -24,7 +24,8 @@ from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
 
-PAPER_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "passenger-load", "initial-error")
+PAPER_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "passenger-load", "initial-error",
+                   "paper-hils", "actuator-hot-oil", "actuator-cold-oil", "actuator-unit-spread")
 SETTLE_S = metrics.SETTLE_S
 REFERENCE_ESTIMATOR = "pred"  # the pure predictor: every ratio_to_reference is against its MSE
 # study.json's per-scenario keys of the first estimators (kept as they were): name -> key suffix
@@ -198,15 +199,17 @@ def run_montecarlo(args) -> int:
 
 # -- design trade-off --------------------------------------------------------------------------------
 def run_tradeoff(args) -> int:
-    """Sweep the observer design (p11 scale x boundary layer eps) over scenarios: rejecting W vs correcting
-    the actuator-model error (README "The observer")."""
+    """Sweep the paper's observer design (block-diagonal P; p11 scale x boundary layer eps) over scenarios:
+    rejecting W vs correcting the actuator-model error (README "The observer")."""
 
     cfg = load_bench_config(args.config)
     scenarios = [load_scenario(name) for name in args.scenarios]
     grid = []
     for p11_scale in args.p11_scales:
         for eps in args.eps:
-            oc = dataclasses.replace(cfg.observer, p11_scale=p11_scale, eps_radps=eps)
+            # the paper's structure (block-diagonal P, the boundary layer as given): the sweep is of its two knobs
+            oc = dataclasses.replace(cfg.observer, p11_scale=p11_scale, eps_radps=eps, robust_design="blockdiag",
+                                     boundary_layer="fixed")
             point_cfg = dataclasses.replace(cfg, observer=oc)
             per = {}
             for scenario in scenarios:
