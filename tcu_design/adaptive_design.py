@@ -43,6 +43,7 @@ class AdaptiveOptions:
     actuator_gain_tolerance: float = 0.2
     filter_rate_per_s: float = 5.0
     window_s: float = 5.0
+    excitation_window_s: float = 1.0
     excitation_min_bar: float = 0.05
     slip_min_radps: float = 1.0
     gain_error_threshold: float = 0.03
@@ -83,8 +84,8 @@ def design_adaptive(design: ObserverDesign, dt_s: float, options: AdaptiveOption
     lo, hi = options.friction_coefficient_ratio_range
     if not (0.0 < lo <= 1.0 <= hi):
         raise ValueError(f"adaptive design: the mu range ratio ({lo}, {hi}) must bracket 1")
-    if options.actuator_gain_tolerance < 0.0 or not options.window_s > dt_s:
-        raise ValueError("adaptive design: actuator_gain_tolerance must be >= 0 and window_s longer than a period")
+    if options.actuator_gain_tolerance < 0.0 or not min(options.window_s, options.excitation_window_s) > dt_s:
+        raise ValueError("adaptive design: actuator_gain_tolerance must be >= 0 and the windows longer than a period")
     phi, g_v, g_f = discrete_model(design, dt_s)
     slip_noise = options.torque_error_max_nm / math.sqrt(3.0) / options.engine_inertia_kgm2 * dt_s  # rad/s
     q = np.array([slip_noise**2, 0.0, 0.0, options.pressure_error_noise_bar_per_sqrt_s**2 * dt_s])
@@ -104,6 +105,7 @@ def design_adaptive(design: ObserverDesign, dt_s: float, options: AdaptiveOption
         alpha_per_s=float(design.alpha_per_s), beta_radps2_per_bar=float(design.beta_radps2_per_bar),
         dt_s=float(dt_s), damping_fade_bar=float(options.damping_fade_bar),
         filter_rate_per_s=float(options.filter_rate_per_s), window_s=float(options.window_s),
+        excitation_window_s=float(options.excitation_window_s),
         excitation_min_bar=float(options.excitation_min_bar), slip_min_radps=float(options.slip_min_radps),
         kappa_range=(float(lo / (1.0 + tol)), float(hi * (1.0 + tol))), mu_share=float(mu_share(options)),
         gain_error_threshold=float(options.gain_error_threshold))

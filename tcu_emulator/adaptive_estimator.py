@@ -16,9 +16,10 @@ Two parts, both plain floats (no numpy in ``step``):
 * **The gain ratio** ``kappa`` from slip, with excitation gating: filtered regression (all signals through
   ``r/(s + r)``) ``z = -kappa beta H[max(P_m, 0)] + b`` with ``P_m`` the actuator model run open loop and ``b``
   a slow bias (grade, torque bias: W), solved by recursive least squares with forgetting over ``window_s``,
-  updated only while the clutch slips (``y >= slip_min``), the model pressure is above the fade band, and the
-  filtered model pressure's standard deviation over the window is at least ``excitation_min_bar`` (a
-  persistence-of-excitation measure); otherwise held.
+  updated only while the clutch slips (``y >= slip_min``), the model pressure is above the fade band, the
+  filters have settled after a reset, and the filtered model pressure's standard deviation over the last
+  ``excitation_window_s`` is at least ``excitation_min_bar`` (a persistence-of-excitation measure: the
+  regressor's own variation; a constant regressor cannot separate kappa from the bias); otherwise held.
 
 What slip can tell is ``kappa = theta g``, the clutch gain times the actuator's gain error ``g`` (true over
 model pressure): a mu error and an actuator gain error are the same to slip (DESIGN.md §4). The estimator does
@@ -38,6 +39,8 @@ from typing import Any
 from tcu_emulator.drivetrain_model import damping_fade
 
 __all__ = ["AdaptiveDesign", "AdaptiveEstimator", "AdaptiveStatus"]
+
+SETTLE_TIME_CONSTANTS = 5.0  # no adaptation for this many filter time constants after a reset (1 s at 5 1/s)
 
 
 class AdaptiveStatus(IntEnum):
@@ -73,6 +76,7 @@ class AdaptiveDesign:
     damping_fade_bar: float
     filter_rate_per_s: float
     window_s: float
+    excitation_window_s: float
     excitation_min_bar: float
     slip_min_radps: float
     kappa_range: tuple[float, float]
@@ -114,6 +118,9 @@ class AdaptiveEstimator:
         self._k = design.gain
         self._rate = 1.0 - math.exp(-design.filter_rate_per_s * design.dt_s)
         self._forget = 1.0 - design.dt_s / design.window_s
+        self._excitation_rate = design.dt_s / design.excitation_window_s
+        # the regression's filters (and the model, from a start that may be off) settle before it adapts
+        self._settle_steps = math.ceil(SETTLE_TIME_CONSTANTS / (design.filter_rate_per_s * design.dt_s))
         self.reset(0.0, 0.0)
 
     def reset(self, slip_radps: float, pressure_bar: float = 0.0) -> None:
@@ -132,6 +139,7 @@ class AdaptiveEstimator:
         self._rls = [1.0, 0.0]  # [kappa, bias / beta (bar)]
         self._cov = [[1.0, 0.0], [0.0, 1.0]]
         self._filtered: list[float] | None = None  # H[y], H[f - alpha fade y], H[max(P_m, 0)]
+        self._steps = 0
         self._mean_bar = 0.0
         self._var_bar2 = 0.0
         self.excitation_bar = 0.0
@@ -149,6 +157,7 @@ class AdaptiveEstimator:
         self._cov = [list(row) for row in other._cov]
         self._filtered = None if other._filtered is None else list(other._filtered)
         self._mean_bar, self._var_bar2, self.excitation_bar = other._mean_bar, other._var_bar2, other.excitation_bar
+        self._steps = other._steps
         self.adapted, self.status, self.pressure_bar = other.adapted, other.status, other.pressure_bar
 
     def step(self, slip_radps: float, v: float, f_radps2: float) -> float:
@@ -208,12 +217,14 @@ class AdaptiveEstimator:
         # z / beta = -kappa H[P_m] + bias / beta
         z = (lam * (y - flt[0]) - flt[1]) / d.beta_radps2_per_bar
         forget = self._forget
+        rate = self._excitation_rate  # exponentially weighted mean and variance over excitation_window_s
         dev = flt[2] - self._mean_bar
-        self._mean_bar += (1.0 - forget) * dev
-        self._var_bar2 = forget * (self._var_bar2 + (1.0 - forget) * dev * dev)
+        self._mean_bar += rate * dev
+        self._var_bar2 = (1.0 - rate) * (self._var_bar2 + rate * dev * dev)
         self.excitation_bar = math.sqrt(self._var_bar2)
+        self._steps += 1
         excited = (self.excitation_bar >= d.excitation_min_bar and y >= d.slip_min_radps
-                   and model_bar >= fade_bar)
+                   and model_bar >= fade_bar and self._steps > self._settle_steps)
         if excited:
             r0, r1 = -flt[2], 1.0
             c = self._cov

@@ -44,18 +44,28 @@ class DisturbanceKalman:
         self._k = design.gain
         self.x = [0.0, 0.0, 0.0, 0.0]
         self._v = 0.0
-        self._f = 0.0
+        self._f: float | None = 0.0
         self.pressure_bar = 0.0
 
     def reset(self, slip_radps: float, pressure_bar: float = 0.0) -> None:
-        self.x = [float(slip_radps), float(pressure_bar), 0.0, 0.0]
-        self._v = 0.0
-        self._f = 0.0
+        """Slip ``slip_radps``, the actuator in its steady state at ``pressure_bar`` (the input that holds it
+        held), no disturbance; the first step takes the slip-row term ``f`` of its own cycle."""
+        phi, gamma = self._phi, self._gamma
+        # steady state of the actuator block per unit v: (I - phi_23) x_23 = gamma_23,v
+        a11, a12, a21, a22 = 1.0 - phi[1][1], -phi[1][2], -phi[2][1], 1.0 - phi[2][2]
+        det = a11 * a22 - a12 * a21
+        x2_per_v = (gamma[1][0] * a22 - a12 * gamma[2][0]) / det
+        x3_per_v = (a11 * gamma[2][0] - a21 * gamma[1][0]) / det
+        gain = x2_per_v + self.design.d
+        v = pressure_bar / gain if gain != 0.0 else 0.0
+        self.x = [float(slip_radps), x2_per_v * v, x3_per_v * v, 0.0]
+        self._v = v
+        self._f: float | None = None
         self.pressure_bar = float(pressure_bar)
 
     def step(self, slip_radps: float, v: float, f_radps2: float) -> float:
         phi, gamma, k, x = self._phi, self._gamma, self._k, self.x
-        v_prev, f_prev = self._v, self._f
+        v_prev, f_prev = self._v, (f_radps2 if self._f is None else self._f)
         pred = [phi[i][0] * x[0] + phi[i][1] * x[1] + phi[i][2] * x[2] + phi[i][3] * x[3]
                 + gamma[i][0] * v_prev + gamma[i][1] * f_prev for i in range(4)]
         innovation = slip_radps - pred[0]

@@ -39,6 +39,16 @@ class GearScheduledObserver:
         return self.current.state
 
     @property
+    def reports_status(self) -> bool:
+        """Whether the scheduled estimators report a ``status`` (then the TCU logs ``<name>_status``)."""
+        return hasattr(self.current, "status")
+
+    @property
+    def status(self) -> int:
+        """The current design's status code (estimators that have one: the adaptive estimator)."""
+        return int(self.current.status)
+
+    @property
     def disturbance_radps2(self) -> float:
         """The current design's disturbance estimate (estimators that have one: the Kalman filter)."""
         return self.current.disturbance_radps2

@@ -19,6 +19,7 @@ from tcc_can import messages
 from tcc_can.e2e import STATES, VALID, E2EStateMachine, E2ESupervisionParams
 from tcc_can.enums import ObserverStatus, TccMode
 from tcu_emulator.diagnosis import STATE_CODES as DIAG_STATE_CODES
+from tcu_emulator.plausibility import InputPlausibility, InputPlausibilityLimits
 from tcu_emulator.signal_columns import LUENBERGER, PUBLISHED, ROBUST, column_names, log_only_estimators
 
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
@@ -41,6 +42,7 @@ class TcuParams:
     duty_min_pct: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0})
     duty_max_pct: float = field(default=100.0, metadata={"min": 0.0, "max": 100.0})
     e2e: E2ESupervisionParams = E2ESupervisionParams()
+    plausibility: InputPlausibilityLimits = InputPlausibilityLimits()  # what a car can have (E2E-valid inputs)
 
 
 class InverseStaticMap:
@@ -116,7 +118,8 @@ class TcuNode:
     def __init__(self, bus: can.BusABC, codec, params: TcuParams, drivetrain, actuator_model, controller,
                  predictor, target_slip_rpm, signal_sink, estimators=(), duty_schedule=None,
                  initial_pressure_error_bar: float = 0.0, pressure_loop=None, model_kind: str = "hammerstein",
-                 monitor=None, monitored: str | None = None, stamp=frames_carry_node_time):
+                 monitor=None, monitored: str | None = None, stamp=frames_carry_node_time,
+                 init_from_predictor: bool = True):
         self.bus = bus
         self.params = params
         self.drivetrain = drivetrain
@@ -127,7 +130,10 @@ class TcuNode:
         self.predictor = predictor
         self.estimators = tuple(estimators)
         names = tuple(e.name for e in self.estimators)
-        self.columns = column_names(names)  # checks the names
+        # estimators that report a status (e.g. the adaptive one) get a column <name>_status
+        self._status = tuple(i for i, e in enumerate(self.estimators)
+                             if getattr(e, "reports_status", hasattr(e, "status")))
+        self.columns = column_names(names, [names[i] for i in self._status])  # checks the names
         # the estimates, one per estimator; a published one starts at what its frame signal carries (0)
         self.estimates_bar = [0.0 if name in PUBLISHED else math.nan for name in names]
         self._robust = names.index(ROBUST) if ROBUST in names else None
@@ -143,13 +149,19 @@ class TcuNode:
         self.target_slip_rpm = target_slip_rpm
         self.duty_schedule = duty_schedule
         self.initial_pressure_error_bar = initial_pressure_error_bar
+        self.init_from_predictor = init_from_predictor
         self.stamp = stamp
         if actuator_model is None and duty_schedule is None:
             raise ValueError("the TCU needs an actuator model unless it only plays a duty schedule")
         self.inverse_map = None if actuator_model is None else InverseStaticMap(
             lambda duty: actuator_model.static_pressure_bar(duty, model_kind), params.duty_min_pct,
             params.duty_max_pct)
-        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_PRESSURE_TRUE], sends=messages.TCU_SENDS)
+        self.inputs = CanInputs()
+        # E2E-valid inputs a car cannot have are rejected (plausibility: an E2E ERROR), checked against the last
+        self.plausibility = InputPlausibility(params.plausibility, codec, len(drivetrain.cal.overall_ratio_by_gear),
+                                              params.cycle_s, self.inputs)
+        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_PRESSURE_TRUE], sends=messages.TCU_SENDS,
+                                       plausibility=self.plausibility.problem)
         # AUTOSAR E2E supervision of the inputs the TCU acts on (the bench frame is log-only)
         self.e2e = {name: E2EStateMachine(params.e2e) for name in SUPERVISED_MESSAGES}
         self.e2e_state_cycles = {name: dict.fromkeys(STATES, 0) for name in SUPERVISED_MESSAGES}
@@ -157,7 +169,6 @@ class TcuNode:
         self._was_valid = False
         self.command_sender = codec.sender(MSG_TCC_COMMAND)
         self.observer_sender = codec.sender(MSG_OBSERVER)
-        self.inputs = CanInputs()
         self.bench_pressure_bar = math.nan  # log only
         self.duty_pct = 0.0
         self.mode = TccMode.OPEN
@@ -279,8 +290,12 @@ class TcuNode:
             for est in estimators:
                 est.select(inputs.gear)
         if valid and not self.estimating and self.predictor is not None:
+            # the predictor starts in the model's steady state at this duty; every estimator at the same
+            # pressure (init_from_predictor; else at 0 bar), plus the scenario's initial error
             self.predictor.reset(None, duty)
             start = self.initial_pressure_error_bar
+            if self.init_from_predictor:
+                start += self.model.static_pressure_bar(duty, self.model_kind)
             for est in estimators:
                 est.reset(slip_radps, start)
             self.estimating = True
@@ -308,12 +323,13 @@ class TcuNode:
                                           "PressurePred": pred_bar, "PressureLuen": luen_bar}, t_s)
         monitor = self.monitor
         # the columns of signal_columns.signal_columns(), in order: head, TCU_Observer's estimates, middle,
-        # the log-only estimates, tail
+        # the log-only estimates, the estimators' status codes, tail
         self._append_row((t_s, inputs.slip_rpm, target, duty, self.bench_pressure_bar,
                           est_bar, pred_bar, luen_bar,
                           demand, inputs.engine_speed_rpm, inputs.turbine_speed_rpm, inputs.engine_torque_est_nm,
                           inputs.vehicle_speed_kph, inputs.gear, self.mode, int(valid), int(late),
                           *[estimates[i] for i in self._log_only],
+                          *[estimators[i].status for i in self._status],
                           E2E_STATE_CODES[self.e2e[MSG_SPEEDS].state],
                           E2E_STATE_CODES[self.e2e[MSG_ENGINE_TORQUE].state],
                           monitor.ratio if monitor is not None else math.nan,

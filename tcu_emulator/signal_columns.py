@@ -5,7 +5,9 @@ it. The estimates that the ``TCU_Observer`` frame carries (the robust observer `
 ``pred``, the Luenberger observer ``luen``) have their columns in the frame's block, always present (the
 value the frame carries: ``est`` falls back to the predictor, ``luen`` is 0 without that estimator); every
 other estimator's column follows ``late``, in the order the TCU was given its estimators (``kf`` today).
-So a new estimator gets its column without a change here or in the node.
+So a new estimator gets its column without a change here or in the node. An estimator that reports a status (an
+attribute ``status``, an integer code, e.g. the adaptive estimator's ``AdaptiveStatus``) also gets a column
+``<name>_status`` after the log-only estimates.
 
 A sink takes the rows (:class:`SignalSink`): the node calls ``start(columns)`` once, when it is built, and
 ``append(row)`` once per cycle, with the values in column order. The bench's sinks are in
@@ -30,6 +32,7 @@ PREDICTOR = "pred"  # the pure predictor: runs on the TCU's own duty alone (not 
 ROBUST = "est"  # the paper's robust (Walcott-Zak) observer
 LUENBERGER = "luen"  # the same design with eta = 0
 KALMAN = "kf"  # the disturbance-state Kalman filter (the actuator monitor watches its disturbance)
+ADAPTIVE = "adaptive"  # the clutch-gain-adaptive estimator (tcu_emulator.adaptive_estimator)
 # TCU_Observer signal -> the estimator whose estimate it carries, in the frame's (and the columns') order
 OBSERVER_FRAME_ESTIMATES = (("PressureEst", ROBUST), ("PressurePred", PREDICTOR), ("PressureLuen", LUENBERGER))
 PUBLISHED = tuple(name for _, name in OBSERVER_FRAME_ESTIMATES)
@@ -77,8 +80,14 @@ def log_only_estimators(estimator_names) -> tuple[str, ...]:
     return tuple(name for name in estimator_names if name not in PUBLISHED)
 
 
-def signal_columns(estimator_names=()) -> tuple[Column, ...]:
-    """The columns of a TCU with estimators named ``estimator_names`` (``ValueError`` for a bad name)."""
+def status_column(name: str) -> str:
+    """The status column of estimator ``name`` (an estimator with a ``status``): ``<name>_status``."""
+    return f"{name}_status"
+
+
+def signal_columns(estimator_names=(), status_names=()) -> tuple[Column, ...]:
+    """The columns of a TCU with estimators named ``estimator_names`` (``ValueError`` for a bad name), of which
+    those named in ``status_names`` report a status (an integer code, after the log-only estimates)."""
     names = tuple(estimator_names)
     for name in names:
         if not name.isidentifier() or name != name.lower():
@@ -88,11 +97,13 @@ def signal_columns(estimator_names=()) -> tuple[Column, ...]:
     if len(set(names)) != len(names):
         raise ValueError(f"estimator names must differ, got {', '.join(names)}")
     extra = tuple(Column(estimate_column(name), "bar", f"estimator {name}") for name in log_only_estimators(names))
-    return HEAD + published_columns() + MIDDLE + extra + TAIL
+    statuses = tuple(Column(status_column(name), "-", f"estimator {name}: its status code") for name in names
+                     if name in tuple(status_names))
+    return HEAD + published_columns() + MIDDLE + extra + statuses + TAIL
 
 
-def column_names(estimator_names=()) -> tuple[str, ...]:
-    return tuple(c.name for c in signal_columns(estimator_names))
+def column_names(estimator_names=(), status_names=()) -> tuple[str, ...]:
+    return tuple(c.name for c in signal_columns(estimator_names, status_names))
 
 
 class SignalSink(Protocol):

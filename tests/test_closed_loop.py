@@ -174,8 +174,12 @@ def test_estimates_do_not_depend_on_the_bench_truth_frame():
     a = run_lockstep(CFG, scenario, None).signals
     b = run_lockstep(CFG, scenario, None, plant_bench_frame=False).signals
     assert np.isnan(b["pressure_true_bar"]).all() and np.isfinite(a["pressure_true_bar"][5:]).all()
-    for name in ("slip_rpm", "duty_pct", "pressure_est_bar", "pressure_pred_bar", "pressure_luen_bar",
-                 "pressure_kf_bar"):
+    # every estimator (each pressure_<name>_bar but the truth) and every estimator's status column
+    estimates = [name for name in a if name.startswith("pressure_") and name != "pressure_true_bar"]
+    statuses = [name for name in a if name.endswith("_status")]
+    assert {"pressure_est_bar", "pressure_pred_bar", "pressure_luen_bar", "pressure_kf_bar",
+            "pressure_adaptive_bar", "adaptive_status"} <= set(estimates + statuses)
+    for name in ["slip_rpm", "duty_pct", *estimates, *statuses]:
         assert np.array_equal(a[name], b[name], equal_nan=True), name
 
 

@@ -67,7 +67,7 @@ def test_study_paper_figures_are_the_window_of_signals_csv(initial_error_study):
     # the README's study table, initial-error row, to its printed digits (lockstep is deterministic)
     readme = {"mse_observer": (0.0165, 5e-5), "mse_luenberger": (0.0111, 5e-5), "mse_predictor": (0.0170, 5e-5),
               "mse_kalman": (0.0165, 5e-5), "ratio_observer_predictor": (0.97, 5e-3),
-              "frac_within_0p1_bar": (0.42, 5e-3), "convergence_s": (0.13, 5e-3),
+              "frac_within_0p1_bar": (0.42, 5e-3), "convergence_s": (0.15, 5e-3),
               "slip_rms_rpm": (7.1, 0.05), "slip_rms_rpm_cascade": (6.2, 0.05)}
     for key, (value, tol) in readme.items():
         assert m[key] == pytest.approx(value, abs=tol), key
@@ -80,7 +80,8 @@ def test_summary_study_and_report_give_the_same_estimator_figures(initial_error_
     study = json.loads((out / "study.json").read_text())["scenarios"]["initial-error"]
     pe = json.loads((out / "initial-error" / "summary.json").read_text())["pressure_error_bar"]
     report = (out / "initial-error" / "report.md").read_text()
-    labels = {"est": "robust observer", "luen": "Luenberger", "pred": "predictor", "kf": "Kalman"}
+    labels = {"est": "robust observer", "luen": "Luenberger", "pred": "predictor", "kf": "Kalman",
+              "adaptive": "adaptive"}
     assert set(pe["estimators"]) == set(study["estimators"]) == set(labels)
     for name, label in labels.items():
         s, f = pe["estimators"][name], study["estimators"][name]

@@ -50,10 +50,10 @@ def test_kalman_rejects_a_constant_slip_row_disturbance_that_biases_luenberger()
     e_luen = _run(luen, ys, v, f, p0=ps[0] + 1.0) - ps
     late = slice(int(2.0 / DT), None)
     # W read as pressure by Luenberger: a standing offset; the disturbance state absorbs W. README "The observer":
-    # 3e-7 bar (the Kalman's largest error after 2 s) against -0.0375 bar (the Luenberger's mean), each to half a
+    # 9e-8 bar (the Kalman's largest error after 2 s; 3e-7 before it started in the actuator's steady state) against -0.0375 bar (the Luenberger's mean), each to half a
     # unit of its last printed digit
     assert np.mean(e_luen[late]) == pytest.approx(-0.0375, abs=5e-5)
-    assert np.max(np.abs(e_kf[late])) == pytest.approx(3e-7, abs=0.5e-7)
+    assert np.max(np.abs(e_kf[late])) == pytest.approx(9e-8, abs=0.5e-8)
     assert kf.disturbance_radps2 == pytest.approx(30.0, abs=1e-6)
 
 

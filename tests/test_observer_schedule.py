@@ -10,7 +10,7 @@ CFG = load_bench_config()
 
 
 def test_designs_follow_the_gear_and_keep_the_estimate():
-    robust, luen, kalman = build_observers(CFG, design_estimators(CFG, load_tcu_actuator_model(CFG)))
+    robust, luen, kalman, *_ = build_observers(CFG, design_estimators(CFG, load_tcu_actuator_model(CFG)))
     inertias = [robust.by_gear[g].design.mech.inertia_vehicle_kgm2 for g in (1, 2, 3, 4)]
     assert inertias == pytest.approx(list(CFG.calibration.vehicle_inertia_by_gear_kgm2))
     robust.select(3)
@@ -27,7 +27,7 @@ def test_designs_follow_the_gear_and_keep_the_estimate():
 
 
 def test_kalman_is_scheduled_too_and_carries_its_state():
-    _, _, kalman = build_observers(CFG, design_estimators(CFG, load_tcu_actuator_model(CFG)))
+    _, _, kalman, *_ = build_observers(CFG, design_estimators(CFG, load_tcu_actuator_model(CFG)))
     kalman.select(2)
     kalman.reset(5.0, 0.5)
     for _ in range(10):

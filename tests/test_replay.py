@@ -130,15 +130,16 @@ def test_a_log_without_commands_or_a_corrupt_one_is_refused(recording, tmp_path,
 
 
 def test_a_20_s_paper_combined_log_replays_to_the_readmes_agreement(tmp_path):
-    """README "Replaying a recording": a 20 s lockstep paper-combined log replays with at most 0.0008 bar
-    difference (half a unit of that digit) and the same pressure-error RMS to 2e-5 bar, every estimator."""
+    """README "Replaying a recording": a 20 s lockstep paper-combined log replays with at most 0.0009 bar
+    difference (half a unit of that digit; the robust observer's, which starts from the predictor's pressure at
+    the recorded duty) and the same pressure-error RMS to 2e-5 bar, every estimator."""
     rec = run_lockstep(CFG, load_scenario("paper-combined"), str(tmp_path / "rec")).summary
     assert main(["replay", str(tmp_path / "rec" / "can.blf"), "--out", str(tmp_path / "replay")]) == 0
     rep = json.loads((tmp_path / "replay" / "summary.json").read_text())
     vs = rep["replay"]["vs_log"]
     assert vs["cycles_compared"] == rec["cycles"] == 2000
     largest = max(vs[f"pressure_{name}_max_abs_diff_bar"] for name in ("est", "pred", "luen"))
-    assert largest == pytest.approx(0.0008, abs=5e-5)
+    assert largest == pytest.approx(0.0009, abs=5e-5)
     for name, recorded in rec["pressure_error_bar"]["estimators"].items():
         assert rep["pressure_error_bar"]["estimators"][name]["rms_bar"] == pytest.approx(recorded["rms_bar"], abs=2e-5)
     assert rep["e2e"] == rec["e2e"] and rep["frames"]["rejected"] == 0

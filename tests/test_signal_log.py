@@ -91,8 +91,9 @@ def test_an_added_estimator_gets_its_column_and_changes_no_other(tmp_path):
     estimators = build_observers(CFG, design_estimators(CFG, load_tcu_actuator_model(CFG))) + [_ZeroEstimator()]
     more = run_lockstep(CFG, scenario, str(tmp_path), estimators=estimators)
     on_disk = read_signals_csv(str(tmp_path / "signals.csv"))
-    assert list(more.signals) == list(on_disk) == list(plain.signals)[:-4] + ["pressure_zero_bar"] + \
-        list(plain.signals)[-4:]
+    # after the log-only estimates, before the status codes (adaptive_status) and the tail (4 columns)
+    assert list(more.signals) == list(on_disk) == list(plain.signals)[:-5] + ["pressure_zero_bar"] + \
+        list(plain.signals)[-5:]
     started = on_disk["inputs_valid"] > 0
     assert (on_disk["pressure_zero_bar"][started] == 0.0).all()
     for name, values in plain.signals.items():  # the file holds 6 significant digits

@@ -17,8 +17,10 @@ import yaml
 
 from hil.core.observer_setup import EstimatorDesigns, gears
 from hil.core.tcu_config import TcuSideConfig
+from tcu_design.adaptive_design import AdaptiveOptions, design_adaptive
 from tcu_design.kalman_design import design_kalman
 from tcu_design.observer_design import design_observer, design_to_dict
+from tcu_emulator.adaptive_estimator import AdaptiveDesign
 from tcu_emulator.disturbance_kalman import KalmanDesign
 from tcu_emulator.observer_records import (
     ActuatorTF,
@@ -81,20 +83,39 @@ def kalman_designs(cfg: TcuSideConfig, observer_designs: dict[int, ObserverDesig
             for g, d in observer_designs.items()}
 
 
+def adaptive_designs(cfg: TcuSideConfig, observer_designs: dict[int, ObserverDesign]) -> dict[int, AdaptiveDesign]:
+    """The adaptive estimator on the same model and nominal values, one per gear (``adaptive:`` options, the mu
+    range of ``observer:``, the damping fade of the calibration)."""
+    ac, oc = cfg.adaptive, cfg.observer
+    mu_lo, mu_hi = oc.friction_coefficient_range
+    options = AdaptiveOptions(
+        engine_inertia_kgm2=cfg.calibration.engine_inertia_kgm2, torque_error_max_nm=oc.torque_error_max_nm,
+        friction_coefficient_ratio_range=(mu_lo / oc.friction_coefficient_nominal,
+                                          mu_hi / oc.friction_coefficient_nominal),
+        damping_fade_bar=cfg.calibration.damping_fade_bar,
+        pressure_error_noise_bar_per_sqrt_s=ac.pressure_error_noise_bar_per_sqrt_s,
+        actuator_gain_tolerance=ac.actuator_gain_tolerance, filter_rate_per_s=ac.filter_rate_per_s,
+        window_s=ac.window_s, excitation_window_s=ac.excitation_window_s, excitation_min_bar=ac.excitation_min_bar,
+        slip_min_radps=ac.slip_min_rpm * RADPS_PER_RPM, gain_error_threshold=ac.gain_error_threshold)
+    return {g: design_adaptive(d, cfg.tcu.cycle_s, options) for g, d in observer_designs.items()}
+
+
 def design_estimators(cfg: TcuSideConfig, model) -> EstimatorDesigns:
-    """Observer and Kalman designs for every gear, as the design file would hold them."""
+    """Observer, Kalman and adaptive designs for every gear, as the design file would hold them."""
     observers = design_all_gears(cfg, model)
-    return EstimatorDesigns(observers, kalman_designs(cfg, observers), luenberger=luenberger_designs(cfg, model))
+    return EstimatorDesigns(observers, kalman_designs(cfg, observers), adaptive_designs(cfg, observers),
+                            luenberger=luenberger_designs(cfg, model))
 
 
 def write_designs(path: str, designs: dict[int, ObserverDesign], cfg: TcuSideConfig | None = None,
                   luenberger: dict[int, ObserverDesign] | None = None) -> None:
-    """Observer designs per gear (and, given ``cfg``, the Kalman designs; given ``luenberger``, the Luenberger
-    observer's own designs) as YAML the TCU reads without scipy."""
+    """Observer designs per gear (and, given ``cfg``, the Kalman and adaptive designs; given ``luenberger``, the
+    Luenberger observer's own designs) as YAML the TCU reads without scipy."""
     data = {"gears": {g: design_to_dict(d) for g, d in designs.items()}}
     if luenberger:
         data["luenberger"] = {g: design_to_dict(d) for g, d in luenberger.items()}
     if cfg is not None:
         data["kalman"] = {g: dataclasses.asdict(k) for g, k in kalman_designs(cfg, designs).items()}
+        data["adaptive"] = {g: a.to_dict() for g, a in adaptive_designs(cfg, designs).items()}
     with open(path, "w", encoding="utf-8") as fh:
         yaml.safe_dump(data, fh, sort_keys=False)

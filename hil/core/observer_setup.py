@@ -3,7 +3,8 @@
 The runtime half of the observer setup (DESIGN.md §4): the ``hil tcu`` process loads it, so it imports neither
 scipy nor ``tcu_design``. The designs are made before the 100 Hz loop, by ``hil design-observer`` or by the
 bench's own process (:mod:`hil.core.observer_design_setup`, which also writes the file). The design file
-(YAML): ``gears: {gear: ObserverDesign.to_dict() + report}``, ``kalman: {gear: KalmanDesign fields}``.
+(YAML): ``gears: {gear: ObserverDesign.to_dict() + report}``, ``kalman: {gear: KalmanDesign fields}``,
+``adaptive: {gear: AdaptiveDesign.to_dict()}``.
 """
 from __future__ import annotations
 
@@ -13,12 +14,13 @@ import yaml
 
 from hil.core.config_loader import ConfigError
 from hil.core.tcu_config import TcuSideConfig
+from tcu_emulator.adaptive_estimator import AdaptiveDesign, AdaptiveEstimator
 from tcu_emulator.diagnosis import ActuatorMonitor, UncertaintyBound
 from tcu_emulator.disturbance_kalman import DisturbanceKalman, KalmanDesign
 from tcu_emulator.gear_schedule import GearScheduledObserver
 from tcu_emulator.observer import RobustObserver
 from tcu_emulator.observer_records import ObserverDesign
-from tcu_emulator.signal_columns import KALMAN, LUENBERGER, ROBUST
+from tcu_emulator.signal_columns import ADAPTIVE, KALMAN, LUENBERGER, ROBUST
 
 
 @dataclass(frozen=True)
@@ -27,6 +29,7 @@ class EstimatorDesigns:
 
     observers: dict[int, ObserverDesign]
     kalman: dict[int, KalmanDesign]
+    adaptive: dict[int, AdaptiveDesign] = field(default_factory=dict)  # none: no adaptive estimator
     luenberger: dict[int, ObserverDesign] = field(default_factory=dict)  # none: the robust observer's designs
 
 
@@ -64,21 +67,35 @@ def read_kalman(path: str) -> dict[int, KalmanDesign]:
                                  k["d"], k["beta"], k["dt_s"]) for g, k in data["kalman"].items()}
 
 
+def read_adaptive(path: str) -> dict[int, AdaptiveDesign]:
+    """The adaptive estimator's designs per gear; none if the file has no ``adaptive`` key (an older file)."""
+    with open(path, encoding="utf-8") as fh:
+        data = yaml.safe_load(fh) or {}
+    try:
+        return {int(g): AdaptiveDesign.from_dict(a) for g, a in (data.get("adaptive") or {}).items()}
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(f"{path}: adaptive: {exc}") from None
+
+
 def read_estimator_designs(path: str, cfg: TcuSideConfig) -> EstimatorDesigns:
-    """Every gear's observer design (re-checked on load) and the Kalman designs, from the design file."""
-    return EstimatorDesigns({g: read_design(path, g) for g in gears(cfg)}, read_kalman(path),
+    """Every gear's observer design (re-checked on load), the Kalman and the adaptive designs, from the file."""
+    return EstimatorDesigns({g: read_design(path, g) for g in gears(cfg)}, read_kalman(path), read_adaptive(path),
                             luenberger=read_luenberger(path, cfg))
 
 
 def build_observers(cfg: TcuSideConfig, designs: EstimatorDesigns) -> list[GearScheduledObserver]:
-    """The TCU's estimators, named (``signal_columns``): robust ``est``, Luenberger ``luen``, Kalman ``kf``;
+    """The TCU's estimators, named (``signal_columns``): robust ``est``, Luenberger ``luen``, Kalman ``kf``,
+    adaptive ``adaptive`` (where the designs hold one);
     each scheduled by the CAN gear over one design per gear; the Luenberger observer is the paper's
     block-diagonal design with eta = 0 (the robust one's where that is block-diagonal too). A further estimator is one more entry here (its log column comes by itself)."""
     dt = cfg.tcu.cycle_s
     robust = GearScheduledObserver(ROBUST, {g: RobustObserver(d, dt) for g, d in designs.observers.items()})
     luenberger = GearScheduledObserver(LUENBERGER, {g: RobustObserver(d, dt, eta_override=0.0)
                                                     for g, d in (designs.luenberger or designs.observers).items()})
-    return [robust, luenberger, build_kalman(designs.kalman)]
+    estimators = [robust, luenberger, build_kalman(designs.kalman)]
+    if designs.adaptive:
+        estimators.append(GearScheduledObserver(ADAPTIVE, {g: AdaptiveEstimator(a) for g, a in designs.adaptive.items()}))
+    return estimators
 
 
 def build_monitor(cfg: TcuSideConfig, designs: dict[int, ObserverDesign]) -> ActuatorMonitor:

@@ -13,8 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hil.core import metrics
+from tcu_emulator.adaptive_estimator import AdaptiveStatus
+from tcu_emulator.signal_columns import ADAPTIVE
 
 HEADLINE_ESTIMATOR = "est"  # pressure_error_bar.{rms, max_abs, samples}: the robust observer
+STATUS_SUFFIX = "_status"  # signals.csv: <name>_status, an estimator's status code (signal_columns.status_column)
+STATUS_ENUMS = {ADAPTIVE: AdaptiveStatus}  # the names of an estimator's status codes
 LEGACY_ESTIMATOR_KEYS = (("pred", "predictor"), ("luen", "luenberger"), ("kf", "kalman"))
 SUMMARY_KEYS = ("scenario", "mode", "bus", "duration_s", "cycles", "pressure_error_bar", "slip_error_rpm", "timing",
                 "frames", "interrupted", "e2e", "diagnosis", "faults_injected", "plant", "expected_cycles",
@@ -45,7 +49,31 @@ def pressure_error_summary(signals: dict[str, np.ndarray]) -> dict:
     return {**brief(HEADLINE_ESTIMATOR), "samples": window.samples,
             **{key: brief(name) for name, key in LEGACY_ESTIMATOR_KEYS},
             "estimation_start_s": window.start_s, "settle_s": metrics.SETTLE_S,
-            "estimators": {name: f.to_dict() for name, f in figures.items()}}
+            "estimators": {name: f.to_dict() for name, f in figures.items()},
+            "estimator_status": estimator_status_summary(signals)}
+
+
+def estimator_status_summary(signals: dict[str, np.ndarray]) -> dict:
+    """Per estimator with a status column (``<name>_status``), over the cycles with valid inputs:
+    ``cycles_by_status`` (every code of its enum, by name), ``final`` (the last cycle's) and the share of
+    cycles in each status (``share_by_status``). The adaptive estimator's ``AMBIGUOUS``: mu and the actuator
+    gain could not be told apart from slip."""
+    valid = signals["inputs_valid"] > 0 if "inputs_valid" in signals else np.ones(signals["t_s"].shape, dtype=bool)
+    out = {}
+    for column in signals:
+        if not column.endswith(STATUS_SUFFIX):
+            continue
+        name = column[: -len(STATUS_SUFFIX)]
+        codes = signals[column][valid]
+        codes = codes[np.isfinite(codes)].astype(int)
+        enum = STATUS_ENUMS.get(name)
+        labels = {int(m): m.name for m in enum} if enum else {int(c): str(int(c)) for c in np.unique(codes)}
+        counts = {label: int(np.sum(codes == code)) for code, label in labels.items()}
+        total = max(int(codes.size), 1)
+        out[name] = {"cycles_by_status": counts,
+                     "share_by_status": {label: n / total for label, n in counts.items()},
+                     "final": labels.get(int(codes[-1]), str(int(codes[-1]))) if codes.size else None}
+    return out
 
 
 def slip_error_summary(signals: dict[str, np.ndarray]) -> dict:

@@ -73,4 +73,4 @@ def build_tcu_node(cfg: TcuSideConfig, scenario: Scenario, bus, codec, signal_si
                    initial_pressure_error_bar=scenario.tcu.initial_pressure_error_bar,
                    pressure_loop=PressureLoop(cfg.controller) if cfg.controller.cascade else None,
                    model_kind=cfg.observer.model, monitor=monitor, monitored=KALMAN if monitor else None,
-                   stamp=stamp)
+                   stamp=stamp, init_from_predictor=cfg.observer.init_from_predictor)

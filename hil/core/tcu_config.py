@@ -58,6 +58,9 @@ class ObserverConfig:
     p11_scale: float = field(default=1.0, metadata={"min": 1e-3, "max": 1e4})
     eps_radps: float = field(default=0.5, metadata={"min": 1e-4, "max": 100.0})
     eta_margin: float = field(default=1.2, metadata={"min": 1.0, "max": 100.0})
+    # every estimator starts where the predictor starts (the model's steady state at the first duty), plus the
+    # scenario's initial error; false: at 0 bar plus that error (before issue 10)
+    init_from_predictor: bool = True
     # the robust observer's Lyapunov structure (README "The observer"): blockdiag (the paper's: the switching term
     # acts on the slip row only) | full (P full: blockdiag in sliding coordinates; the switching term reaches the
     # pressure states, reading dc_trust of a slow slip-row residual as pressure; band_gain_per_s: extra x2 gain;
@@ -68,6 +71,24 @@ class ObserverConfig:
     # boundary layer: fixed (eps_radps) | noise (sized from the slip resolution and the torque-error bound)
     boundary_layer: str = "fixed"
     slip_resolution_rpm: float = field(default=0.1, metadata={"min": 0.0, "max": 100.0})
+
+
+@dataclass(frozen=True)
+class AdaptiveConfig:
+    """The adaptive estimator ``adaptive`` (tcu_emulator.adaptive_estimator; designed in tcu_design.adaptive_design).
+
+    ``actuator_gain_tolerance``: how far (ratio - 1) the actuator's gain may be off its identified model; with
+    the mu range it splits the gain error slip sees between mu and the actuator (0: the actuator trusted).
+    """
+
+    pressure_error_noise_bar_per_sqrt_s: float = field(default=0.3, metadata={"min": 1e-4, "max": 100.0})
+    actuator_gain_tolerance: float = field(default=0.2, metadata={"min": 0.0, "max": 10.0})
+    filter_rate_per_s: float = field(default=5.0, metadata={"min": 0.1, "max": 50.0})
+    window_s: float = field(default=5.0, metadata={"min": 0.1, "max": 600.0})
+    excitation_window_s: float = field(default=1.0, metadata={"min": 0.05, "max": 600.0})
+    excitation_min_bar: float = field(default=0.05, metadata={"min": 0.0, "max": 5.0})
+    slip_min_rpm: float = field(default=10.0, metadata={"min": 0.0, "max": 1000.0})
+    gain_error_threshold: float = field(default=0.03, metadata={"min": 0.0, "max": 1.0})
 
 
 @dataclass(frozen=True)
@@ -88,6 +109,7 @@ class TcuSideConfig:
     calibration: DrivetrainCalibration = DrivetrainCalibration()
     actuator_model_file: str = "configs/actuator_model.yaml"
     observer: ObserverConfig = ObserverConfig()
+    adaptive: AdaptiveConfig = AdaptiveConfig()
     diagnosis: DiagnosisConfig = DiagnosisConfig()
 
 
