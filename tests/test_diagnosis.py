@@ -54,7 +54,7 @@ README_FAULTS = {
     "actuator_leak_severe": ((True, False), (1.96, None), (1.66, 1.02), (1.51, 0.80)),
     "actuator_sticky": ((False, False), (None, None), (0.91, 0.96), (0.32, 0.14)),
     "actuator_low_modulator": ((False, False), (None, None), (0.82, 0.78), (0.30, 0.33)),
-    "actuator_weak_supply": ((True, True), (0.82, 7.11), (1.45, 1.45), (1.25, 1.28)),
+    "actuator_weak_supply": ((True, True), (0.77, 7.11), (1.45, 1.45), (1.25, 1.28)),  # 0.82 s before the estimators started from the predictor
 }
 
 
