@@ -4,7 +4,8 @@ bus:
   interface: virtual          # overridden by --bus / -i; 'hil run' without --lockstep needs remote or socketcan
   channel: tcc-hil
   bitrate: 500000
-  remote_url: ws://127.0.0.1:54701
+  remote_url: ""               # empty: 'hil run --bus remote' serves on a free loopback port (printed)
+  remote_token: ""             # optional: the bench's bus server admits only clients that know it
 
 plant:
   engine_inertia_kgm2: 0.2    # engine + flywheel + impeller + oil, 0.15-0.25 (guess)

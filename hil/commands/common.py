@@ -12,7 +12,7 @@ import can
 import can.cli
 import can.util
 
-from hil.core.bus import parse_bus_choice
+from hil.core.bus import REMOTE_TOKEN_ENV, parse_bus_choice
 from hil.core.config_loader import ConfigError
 from hil.core.scenario import duration_problem, load_scenario, with_duration
 
@@ -56,7 +56,11 @@ def removed_if_refused(out_dir: str):
 def add_bus_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bus", help="vcan0 (or any SocketCAN channel), virtual, or remote "
                                       "(python-can-remote server on 127.0.0.1)")
-    parser.add_argument("--remote-url", help="python-can-remote URL (default ws://127.0.0.1:54701)")
+    parser.add_argument("--remote-url", help="python-can-remote URL: where 'hil run --bus remote' serves (default: "
+                                             "a free loopback port, printed), or the server a node joins "
+                                             "(default ws://127.0.0.1:54701)")
+    parser.add_argument("--remote-token", help=f"python-can-remote token: the bench's server admits only clients "
+                                               f"that know it (or {REMOTE_TOKEN_ENV}, or bus.remote_token)")
     can.cli.add_bus_arguments(parser, group_title="python-can bus (any interface: -i/-c/-b)")
 
 
@@ -65,6 +69,9 @@ def bus_config_from_args(args, base):
     cfg = base
     if getattr(args, "remote_url", None):
         cfg = replace(cfg, remote_url=args.remote_url)
+    token = getattr(args, "remote_token", None) or os.environ.get(REMOTE_TOKEN_ENV)
+    if token:
+        cfg = replace(cfg, remote_token=token)
     interface = getattr(args, "interface", None)
     channel = getattr(args, "channel", None)
     for flag in ("fd", "data_bitrate", "timing", "bus_kwargs"):
@@ -77,6 +84,9 @@ def bus_config_from_args(args, base):
         return parse_bus_choice(args.bus, cfg)
     if interface:
         bitrate = getattr(args, "bitrate", None) or cfg.bitrate
+        if interface == "remote":  # joins a running python-can-remote server: the channel is its URL
+            return replace(cfg, interface="remote", remote_url=_remote_join_url(channel, "-c/--channel"),
+                           bitrate=bitrate)
         return replace(cfg, interface=interface, channel=channel or cfg.channel, bitrate=bitrate)
     if channel:
         raise UsageError("-c/--channel needs -i/--interface (or use --bus)")
@@ -84,10 +94,20 @@ def bus_config_from_args(args, base):
         found = can.util.load_config()  # python-can config files and CAN_INTERFACE / CAN_CHANNEL
     except (can.CanInterfaceNotImplementedError, ValueError):
         found = {}
+    if found.get("interface") == "remote":
+        return replace(cfg, interface="remote", remote_url=_remote_join_url(found.get("channel"), "CAN_CHANNEL"),
+                       bitrate=int(found.get("bitrate") or cfg.bitrate))
     if found.get("interface"):
         return replace(cfg, interface=found["interface"], channel=str(found.get("channel") or cfg.channel),
                        bitrate=int(found.get("bitrate") or cfg.bitrate))
     return cfg
+
+
+def _remote_join_url(channel, where: str) -> str:
+    if not channel or "://" not in str(channel):
+        raise UsageError(f"interface remote joins a running python-can-remote server: {where} must be its URL "
+                         f"(ws://127.0.0.1:PORT), got {channel!r}; --bus remote starts the bench's own server")
+    return str(channel)
 
 
 def bus_args_for_child(args, bus_cfg) -> list[str]:
@@ -128,9 +148,10 @@ def print_summary(summary: dict, out: str) -> None:
         return "n/a" if x is None else format(x, spec)
 
     print(f"scenario {summary['scenario']}  mode {summary['mode']}  bus {summary['bus']}")
+    period = tm.get("period_us") or {}  # null figures: a TCU that died before it reported them
     print(f"cycles {summary['cycles']} in {summary['duration_s']:.1f} s  "
-          f"period p50/p99/max {tm['period_us']['p50']:.0f}/{tm['period_us']['p99']:.0f}/"
-          f"{tm['period_us']['max']:.0f} us  deadline misses {tm['deadline_misses']}")
+          f"period p50/p99/max {fmt(period.get('p50'), '.0f')}/{fmt(period.get('p99'), '.0f')}/"
+          f"{fmt(period.get('max'), '.0f')} us  deadline misses {fmt(tm.get('deadline_misses'), 'd')}")
     print(f"frames tx {fr['tx']} rx {fr['rx']} rejected {fr['rejected']}  lost {fr.get('lost', 0)}")
     print(f"slip error rms {fmt(se['rms'], '.1f')} rpm (after {se.get('from_s', 0)} s), steady "
           f"{fmt(se.get('steady_rms'), '.2f')} rpm ({se.get('steady_after_step_s', 0)} s after a target change)  "

@@ -1,8 +1,14 @@
-"""``hil run``: plant and TCU, as two processes on a bus in real time, or ``--lockstep`` in one."""
+"""``hil run``: plant and TCU, as two processes on a bus in real time, or ``--lockstep`` in one.
+
+``--bus remote`` starts the bench's python-can-remote server (a free loopback port unless ``--remote-url``
+names one; printed); ``-i remote -c URL`` (or python-can's config / ``CAN_INTERFACE``) joins a running one.
+Exit 1, with one line naming the node and the reason, when the run failed (``summary.json`` → ``status``).
+"""
 from __future__ import annotations
 
 import os
 import sys
+from dataclasses import replace
 
 from hil.commands.common import (
     EXIT_CHECKS_FAILED,
@@ -17,8 +23,10 @@ from hil.commands.common import (
     print_summary,
     removed_if_refused,
 )
-from hil.core.bus import RemoteServer, bus_label, interface_exists, socketcan_available
+from hil.core.bus import RemoteServer, bus_label, check_remote_server, interface_exists, socketcan_available
+from hil.core.checks import evaluate
 from hil.core.config import load_bench_config
+from hil.core.summary import STATUS_FAILED
 from hil.engines.lockstep import run_lockstep
 from hil.engines.two_process import run_two_processes
 
@@ -34,7 +42,7 @@ def _run(args, cfg, scenario, out: str) -> int:
     if args.lockstep:
         if args.bus not in (None, "virtual") or getattr(args, "interface", None):
             raise UsageError("--lockstep runs both nodes on python-can virtual buses; drop --bus/-i")
-        result = run_lockstep(cfg, scenario, out)
+        result = run_lockstep(cfg, scenario, out)  # refuses a scenario that kills a node (it has no process)
         summary = result.summary
     else:
         bus_cfg = bus_config_from_args(args, cfg.bus)
@@ -48,20 +56,31 @@ def _run(args, cfg, scenario, out: str) -> int:
             if not interface_exists(bus_cfg.channel):
                 raise UsageError(f"--bus {bus_cfg.channel}: no such network interface "
                                  f"(ip link add dev {bus_cfg.channel} type vcan; ip link set up {bus_cfg.channel})")
-        child_args = bus_args_for_child(args, bus_cfg)
-        if bus_cfg.interface == "remote":
+        if bus_cfg.interface == "remote" and args.bus == "remote":  # the bench serves its own bus
             os.makedirs(out, exist_ok=True)
-            with RemoteServer(bus_cfg, log_path=os.path.join(out, "remote-server.log")):
-                summary = run_two_processes(cfg, scenario, bus_cfg, child_args, args.config, args.scenario,
-                                            scenario.duration_s, out)
-        else:
-            summary = run_two_processes(cfg, scenario, bus_cfg, child_args, args.config, args.scenario,
-                                        scenario.duration_s, out)
+            with RemoteServer(bus_cfg, log_path=os.path.join(out, "remote-server.log")) as server:
+                bus_cfg = replace(bus_cfg, remote_url=server.url)
+                print(f"bus: python-can-remote server on {server.url}"
+                      + (" (clients need the token)" if bus_cfg.remote_token else ""), flush=True)
+                summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg), args.config,
+                                            args.scenario, scenario.duration_s, out, server=server)
+        else:  # SocketCAN, another interface, or a python-can-remote server that runs already (-i remote -c URL)
+            if bus_cfg.interface == "remote":
+                check_remote_server(bus_cfg)
+                print(f"bus: joining the python-can-remote server on {bus_cfg.remote_url}", flush=True)
+            summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg), args.config,
+                                        args.scenario, scenario.duration_s, out)
         summary.setdefault("bus", bus_label(bus_cfg))
     print_summary(summary, out)
-    if summary.get("incomplete"):
-        print(f"error: the TCU stopped after {summary['cycles']} of {summary['expected_cycles']} cycles "
-              f"(see {out}/tcu.log)", file=sys.stderr)
+    if scenario.checks:
+        outcomes = [(check.describe(), evaluate(check, summary)) for check in scenario.checks]
+        failed = [message for _, message in outcomes if message]
+        print(f"scenario checks: {len(outcomes) - len(failed)} of {len(outcomes)} passed"
+              + (f"; {'; '.join(failed)}" if failed else ""))
+    failure = summary.get("failure")
+    if summary.get("status") == STATUS_FAILED and failure:
+        print(f"error: run failed: {failure['node']}: {failure['reason']} (summary.json and what the "
+              f"survivors recorded are in {out}/)", file=sys.stderr)
         return EXIT_CHECKS_FAILED
     return EXIT_OK
 

@@ -1,17 +1,21 @@
 """Bus factory: every node gets a ``can.BusABC``; only this module knows how transports are opened.
 
 Transports: python-can ``virtual`` (one process), python-can-remote (a server hosting a virtual bus that
-several processes join over ``ws://127.0.0.1:PORT``; always bound to loopback), SocketCAN (``vcan0`` or a
-real ``can0``), or any python-can interface given with ``-i/-c/-b`` or python-can's own config file and
-``CAN_INTERFACE``/``CAN_CHANNEL`` variables.
+several processes join over ``ws://127.0.0.1:PORT``; the bench's own server, ``hil.core.remote_server``,
+always bound to loopback, on a free port unless a URL names one; an optional token), SocketCAN (``vcan0`` or
+a real ``can0``), or any python-can interface given with ``-i/-c/-b`` or python-can's own config file and
+``CAN_INTERFACE``/``CAN_CHANNEL`` variables. A python-can-remote link that goes away is a bus error
+(``BusLostError``, a ``can.CanError``), as a bus-off would be.
 """
 from __future__ import annotations
 
 import errno
 import os
+import shutil
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import typing
 from dataclasses import replace
@@ -21,9 +25,12 @@ import can
 
 from hil.core.config_loader import ConfigError
 from hil.core.extras import require
+from hil.core.parent_watch import child_environment
 from hil.core.tcu_config import BusConfig
 
-DEFAULT_REMOTE_PORT = 54701
+DEFAULT_REMOTE_PORT = 54701  # python-can-remote's own default: where a node joins when no URL is given
+REMOTE_TOKEN_ENV = "HIL_REMOTE_TOKEN"  # the token reaches child processes here, never on a command line
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
 
 
 def socketcan_available() -> tuple[bool, str]:
@@ -56,6 +63,59 @@ def parse_bus_choice(choice: str, base: BusConfig) -> BusConfig:
                       "use -i/-c/-b for other python-can interfaces")
 
 
+class BusLostError(can.CanOperationError):
+    """The bus's transport went away (e.g. the python-can-remote server died)."""
+
+
+class RemoteLinkBus(can.BusABC):
+    """A python-can-remote client whose lost link is a ``can.CanError``: python-can-remote raises its own
+    ``WebsocketClosed`` (code 1006 when the server dies), or an ``OSError``, from ``recv``/``send``; here any
+    such failure is a :class:`BusLostError`, which a node handles as a bus error (a clean stop with its
+    records kept, one line, no traceback). Shutting it down shuts down the client, or just closes its socket
+    if the link is gone already."""
+
+    def __init__(self, bus: can.BusABC):
+        self.bus = bus
+        self.channel_info = bus.channel_info
+        super().__init__(channel=bus.channel_info)
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        try:
+            self.bus.send(msg, timeout)
+        except can.CanError:
+            raise
+        except Exception as exc:  # python-can-remote: WebsocketClosed, OSError, ValueError (a closed socket)
+            raise BusLostError(f"bus link lost on send: {type(exc).__name__}: {exc}") from exc
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        try:
+            return self.bus.recv(timeout), True
+        except can.CanError:
+            raise
+        except Exception as exc:  # as in send
+            raise BusLostError(f"bus link lost: {type(exc).__name__}: {exc}") from exc
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        try:
+            self.bus.shutdown()
+        except Exception:  # the link is gone: nothing to close gracefully; close the socket, mark it shut down
+            sock = getattr(self.bus, "socket", None)
+            if sock is not None:
+                sock.close()
+            can.BusABC.shutdown(self.bus)
+
+
+def remote_client_url(cfg: BusConfig) -> str:
+    """The URL a node joins: ``remote_url`` (python-can-remote's default port on 127.0.0.1 if empty), with the
+    token as its path when one is set (``ws://127.0.0.1:PORT/TOKEN``: python-can-remote sends the path)."""
+    url = cfg.remote_url or f"ws://127.0.0.1:{DEFAULT_REMOTE_PORT}"
+    if not cfg.remote_token:
+        return url
+    parsed = urlparse(url if "://" in url else f"ws://{url}")
+    return parsed._replace(path=f"/{cfg.remote_token}").geturl()
+
+
 def open_bus(cfg: BusConfig, *, lockstep: bool = False) -> can.BusABC:
     """Open one node's handle on the configured bus."""
     try:
@@ -64,20 +124,40 @@ def open_bus(cfg: BusConfig, *, lockstep: bool = False) -> can.BusABC:
                            preserve_timestamps=lockstep)
         if cfg.interface == "remote":
             require("can_remote", "--bus remote")
-            return can.Bus(interface="remote", channel=cfg.remote_url, bitrate=cfg.bitrate)
+            return RemoteLinkBus(can.Bus(interface="remote", channel=remote_client_url(cfg), bitrate=cfg.bitrate))
         if cfg.interface == "socketcan":
             return can.Bus(interface="socketcan", channel=cfg.channel)
         return can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate)
+    except AssertionError:  # python-can-remote's client asserts the server's 101 answer
+        raise ConfigError(f"bus remote:{cfg.remote_url}: the server refused the connection (does it want a "
+                          "token? --remote-token / bus.remote_token)") from None
     except (can.CanError, OSError, ValueError, ImportError) as exc:
         raise ConfigError(f"bus {cfg.interface}:{cfg.channel if cfg.interface != 'remote' else cfg.remote_url}: "
                           f"cannot open: {exc}") from None
 
 
 def remote_port(cfg: BusConfig) -> int:
-    parsed = urlparse(cfg.remote_url)
-    if parsed.hostname not in ("127.0.0.1", "localhost", "::1"):
+    """The port the bench's server is to listen on: the URL's (its default port if it names none), or 0 (a
+    free port) when no URL is configured."""
+    if not cfg.remote_url:
+        return 0
+    parsed = urlparse(cfg.remote_url if "://" in cfg.remote_url else f"ws://{cfg.remote_url}")
+    if parsed.hostname not in LOOPBACK_HOSTS:
         raise ConfigError(f"--remote-url {cfg.remote_url}: the bench only serves on loopback (127.0.0.1)")
     return parsed.port or DEFAULT_REMOTE_PORT
+
+
+def check_remote_server(cfg: BusConfig, timeout_s: float = 2.0) -> None:
+    """Refuse to join a python-can-remote server that nothing serves (``ConfigError``, one line)."""
+    url = remote_client_url(cfg)
+    parsed = urlparse(url)
+    try:
+        port = parsed.port or DEFAULT_REMOTE_PORT
+        with socket.create_connection((parsed.hostname or "127.0.0.1", port), timeout=timeout_s):
+            pass
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"bus remote:{cfg.remote_url}: no python-can-remote server answers there ({exc}); "
+                          "start one, or use --bus remote for the bench's own") from None
 
 
 def free_loopback_port() -> int:
@@ -86,15 +166,35 @@ def free_loopback_port() -> int:
         return sock.getsockname()[1]
 
 
+def port_is_served(port: int) -> bool:
+    """Whether something listens on 127.0.0.1:``port``. Binds as the server will, with SO_REUSEADDR, so the
+    sockets of a finished run lingering in TIME_WAIT (~60 s) do not count as in use."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            return True
+    return False
+
+
 class RemoteServer:
-    """python-can-remote server process hosting a virtual bus, bound to 127.0.0.1 only."""
+    """The bench's python-can-remote server (``hil.core.remote_server``) as a child process: a virtual bus on
+    127.0.0.1 only, on the configured URL's port or a free one (``url``, after ``start``), with the configured
+    token, dying with this process (``hil.core.parent_watch``)."""
 
     def __init__(self, cfg: BusConfig, log_path: str | None = None):
         self.port = remote_port(cfg)
         self.channel = cfg.channel
+        self.token = cfg.remote_token
         self.log_path = log_path
         self.process: subprocess.Popen | None = None
         self._log: typing.BinaryIO | None = None
+
+    @property
+    def url(self) -> str:
+        """The URL clients join (without the token), once started."""
+        return f"ws://127.0.0.1:{self.port}"
 
     def __enter__(self) -> RemoteServer:
         self.start()
@@ -105,30 +205,36 @@ class RemoteServer:
 
     def start(self, timeout_s: float = 10.0) -> None:
         require("can_remote", "--bus remote (its server)")
-        try:  # refuse a port someone else serves: we would silently join their bus
-            with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-                probe.bind(("127.0.0.1", self.port))
-        except OSError:
+        if self.port and port_is_served(self.port):  # refuse a port someone serves: we would join their bus
             raise ConfigError(f"--remote-url: port {self.port} on 127.0.0.1 is in use (another bench or "
-                              "server?); pick another with --remote-url ws://127.0.0.1:PORT") from None
+                              "server?); pick another with --remote-url ws://127.0.0.1:PORT, or give none")
+        port_dir = tempfile.mkdtemp(prefix="hil-remote-")  # private (0700): the server writes its port here
+        port_file = os.path.join(port_dir, "port")
+        env = child_environment()
+        if self.token:
+            env[REMOTE_TOKEN_ENV] = self.token
         self._log = open(self.log_path, "wb") if self.log_path else None
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "can_remote", "-H", "127.0.0.1", "-p", str(self.port), "-i", "virtual",
-             "-c", self.channel, "-v"], stdout=self._log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
-            start_new_session=True)  # Ctrl-C stops the nodes first; the server is stopped last, by us
+            [sys.executable, "-m", "hil.core.remote_server", "--port", str(self.port), "--channel", self.channel,
+             "--port-file", port_file], stdout=self._log or subprocess.DEVNULL, stderr=subprocess.STDOUT,
+            env=env, start_new_session=True)  # Ctrl-C stops the nodes first; the server is stopped last, by us
+        try:
+            self.port = self._wait_listening(port_file, timeout_s)
+        finally:
+            shutil.rmtree(port_dir, ignore_errors=True)
+
+    def _wait_listening(self, port_file: str, timeout_s: float) -> int:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            if self.process.poll() is not None:
-                raise ConfigError(f"python-can-remote server on 127.0.0.1:{self.port} exited "
-                                  f"(code {self.process.returncode}); is the port in use?")
-            try:
-                with socket.create_connection(("127.0.0.1", self.port), timeout=0.2):
-                    pass
-            except OSError:
-                time.sleep(0.05)
-                continue
-            if self.process.poll() is None:
-                return
+            if self.process is None or self.process.poll() is not None:
+                code = None if self.process is None else self.process.returncode
+                self.stop()
+                raise ConfigError(f"python-can-remote server on 127.0.0.1:{self.port or 'a free port'} exited "
+                                  f"(code {code}); is the port in use?")
+            if os.path.exists(port_file):
+                with open(port_file, encoding="utf-8") as fh:
+                    return int(fh.read().strip())
+            time.sleep(0.02)
         self.stop()
         raise ConfigError(f"python-can-remote server on 127.0.0.1:{self.port} did not start in {timeout_s} s")
 
@@ -140,7 +246,6 @@ class RemoteServer:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
-        self.process = None
         if self._log is not None:
             self._log.close()
             self._log = None

@@ -3,8 +3,10 @@
 A scenario may list ``checks:``, each ``{metric: DOTTED.PATH, max: X}`` (or ``min:``, or ``equals:``; ``max``
 and ``min`` together give a band), where the path names a number in ``summary.json`` (e.g.
 ``slip_error_rpm.steady_rms``, ``frames.rejected``, ``e2e.failsafe_entries``,
-``e2e.messages.PT_Speeds.cycles_by_state.INVALID``). Every scenario also gets the bench's own checks: the
-run completed, its estimates stayed finite, and no frame was rejected unless the scenario injects faults.
+``e2e.messages.PT_Speeds.cycles_by_state.INVALID``), or, with ``equals:`` only, a string (``{metric: status,
+equals: failed}``, ``{metric: failure.node, equals: plant}``: what a scenario with a ``kill`` fault expects).
+Every scenario also gets the bench's own checks: the run completed, its estimates stayed finite, and no
+frame was rejected unless the scenario injects faults.
 
 ``hil test-scenarios`` (hil.studies.scenario_tests) runs scenarios and evaluates these.
 """
@@ -20,14 +22,17 @@ BOUND_KEYS = ("max", "min", "equals")
 
 @dataclass(frozen=True)
 class Check:
-    """``metric`` (dotted path into summary.json) must satisfy ``min <= value <= max`` or ``value == equals``."""
+    """``metric`` (dotted path into summary.json) must satisfy ``min <= value <= max`` or ``value == equals``
+    (a number, or a string such as a run's ``status``)."""
 
     metric: str
     max: float | None = None
     min: float | None = None
-    equals: float | None = None
+    equals: float | str | None = None
 
     def describe(self) -> str:
+        if isinstance(self.equals, str):
+            return f"{self.metric} == {self.equals!r}"
         if self.equals is not None:
             return f"{self.metric} == {self.equals:g}"
         parts = ([f"{self.min:g} <="] if self.min is not None else []) + [self.metric] + (
@@ -52,12 +57,21 @@ def checks_from_list(data, source: str) -> tuple[Check, ...]:
         metric = item.get("metric")
         if not isinstance(metric, str) or not metric:
             raise ConfigError(f"{where}.metric: expected a dotted path into summary.json, got {metric!r}")
+        text = item.get("equals")
+        if isinstance(text, str):  # a string to match (e.g. status: failed); nothing else beside it
+            if not text:
+                raise ConfigError(f"{where}.equals: expected a number or a non-empty string, got ''")
+            if len(item) > 2:
+                raise ConfigError(f"{where}.equals: cannot be combined with max or min")
+            out.append(Check(metric, equals=text))
+            continue
         bounds = {}
         for key in BOUND_KEYS:
             if key in item:
                 value = item[key]
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                    raise ConfigError(f"{where}.{key}: expected a number, got {value!r}")
+                    kind = "a number or a string" if key == "equals" else "a number"
+                    raise ConfigError(f"{where}.{key}: expected {kind}, got {value!r}")
                 bounds[key] = float(value)
         if not bounds:
             raise ConfigError(f"{where}: needs max, min or equals")
@@ -69,13 +83,19 @@ def checks_from_list(data, source: str) -> tuple[Check, ...]:
     return tuple(out)
 
 
-def metric_value(summary: dict, path: str):
-    """The number at ``path`` in ``summary`` (``None`` if absent or not a number)."""
+def summary_value(summary: dict, path: str):
+    """The value at ``path`` in ``summary`` (``None`` if absent)."""
     node = summary
     for part in path.split("."):
         if not isinstance(node, dict) or part not in node:
             return None
         node = node[part]
+    return node
+
+
+def metric_value(summary: dict, path: str):
+    """The number at ``path`` in ``summary`` (``None`` if absent or not a number)."""
+    node = summary_value(summary, path)
     if isinstance(node, bool) or not isinstance(node, (int, float)):
         return None
     return float(node)
@@ -83,6 +103,11 @@ def metric_value(summary: dict, path: str):
 
 def evaluate(check: Check, summary: dict) -> str | None:
     """``None`` if the check passes, else the failure message (measured against the bound)."""
+    if isinstance(check.equals, str):
+        text = summary_value(summary, check.metric)
+        if not isinstance(text, str):
+            return f"{check.metric}: not a string in summary.json (measured {text!r})"
+        return None if text == check.equals else f"{check.describe()} failed: measured {text!r}"
     value = metric_value(summary, check.metric)
     if value is None:
         return f"{check.metric}: not a number in summary.json"

@@ -13,6 +13,8 @@ lost. Kinds (what the receiver's E2E check then sees):
     skip_counter  the counter is 4 ahead (CRC recomputed, it is valid)   -> WRONGSEQUENCE where it jumps:
                   at the first affected frame and at the next one sent normally (with every_n > 1: each)
 
+(``kind: kill`` entries are faults of a node's process, not of its frames: ``hil.core.node_faults``.)
+
 ``every_n``: only every n-th frame of the message inside ``[from_s, to_s)`` (1: all of them). Windows are in
 node time (the scenario's clock): the bus reads the node time of the frame in flight from the node's
 ``frame_clock.FrameClock``.
@@ -27,6 +29,7 @@ from cantools.autosar.end_to_end import apply_profile2_crc
 
 from hil.core.config_loader import ConfigError
 from hil.core.frame_clock import FrameClock
+from hil.core.node_faults import NODE_FAULT_KINDS, is_node_fault, refuse_node_faults
 
 FAULT_KINDS = ("drop", "corrupt_crc", "wrong_dlc", "repeat_frame", "skip_counter")
 TIME_TOLERANCE_S = 1e-6
@@ -56,6 +59,8 @@ def faults_from_list(data, source: str) -> tuple[Fault, ...]:
     out = []
     for i, item in enumerate(data):
         where = f"{source}: faults[{i}]"
+        if is_node_fault(item):  # kill: a node fault (hil.core.node_faults), not one of the wire's
+            continue
         if not isinstance(item, dict):
             raise ConfigError(f"{where}: expected a mapping with message, kind, from_s, to_s")
         unknown = sorted(set(item) - set(FAULT_KEYS))
@@ -67,7 +72,8 @@ def faults_from_list(data, source: str) -> tuple[Fault, ...]:
         if not isinstance(item["message"], str):
             raise ConfigError(f"{where}.message: expected a DBC message name, got {item['message']!r}")
         if item["kind"] not in FAULT_KINDS:
-            raise ConfigError(f"{where}.kind: {item['kind']!r} is not one of {', '.join(FAULT_KINDS)}")
+            raise ConfigError(f"{where}.kind: {item['kind']!r} is not one of "
+                              f"{', '.join(FAULT_KINDS + NODE_FAULT_KINDS)}")
         times = {}
         for key in ("from_s", "to_s"):
             value = item[key]
@@ -147,9 +153,12 @@ class FaultInjector:
                             timestamp=msg.timestamp),)
 
 
-def check_faults(scenario, codec) -> None:
-    """Refuse a scenario whose faults name a message the DBC lacks (``ConfigError`` naming ``faults[i]``)."""
+def check_faults(scenario, codec, node_faults_allowed: bool = False) -> None:
+    """Refuse a scenario whose faults name a message the DBC lacks (``ConfigError`` naming ``faults[i]``), or
+    that kills a node where the run cannot (``node_faults_allowed`` False: lockstep)."""
     FaultInjector(scenario.faults, codec, scenario.source)
+    if not node_faults_allowed:
+        refuse_node_faults(scenario)
 
 
 class FaultInjectingBus(can.BusABC):

@@ -1,4 +1,4 @@
-"""Run directory: ``can.blf`` (python-can writer), ``signals.csv`` read back, ``summary.json`` written.
+"""Run directory: ``can.blf`` (python-can's writer, crash-safe), ``signals.csv`` read back, ``summary.json`` written.
 
 ``signals.csv`` itself (one row per TCU cycle) is written as the run goes by ``hil.core.signal_log``.
 """
@@ -15,6 +15,29 @@ import numpy as np
 from tcc_can.codec import IGNORE_REASONS
 
 CAN_LOG_FILE = "can.blf"
+FLUSH_EVERY_S = 1.0  # the CAN log reaches the file at least once a second of frame time
+
+
+class DurableBLFWriter(can.BLFWriter):
+    """python-can's BLF writer, made crash-safe: ``commit()`` writes the frames buffered so far as a log
+    container and rewrites the file header (object count, start and stop time), so the file on disk is a
+    complete BLF file after every commit.
+
+    python-can's writer buffers up to 128 kB of frames (~2,700 frames, several seconds of the bench) per
+    compressed container and writes the header, with the absolute start time the timestamps count from,
+    only at ``stop()``: a killed process leaves the last seconds unwritten and a header without a start time
+    (its frames then read as starting at 0). Each commit costs one compressed container and a 144-byte
+    header write.
+    """
+
+    def commit(self) -> None:
+        while self._buffer_size > 0:
+            self._flush()
+        end = self.file.tell()
+        self.file.seek(0)
+        self._write_header(end)
+        self.file.seek(end)
+        self.file.flush()  # to the operating system: what a killed process wrote stays
 
 
 class CanLog(can.Listener):
@@ -22,18 +45,36 @@ class CanLog(can.Listener):
 
     The file is opened with the first frame, so a bench that fails to build leaves none behind. The bench
     is one bus, logged as channel 1: a transport's channel name (a virtual channel, a python-can-remote URL)
-    is dropped, since BLF would read trailing digits of it as a channel number.
+    is dropped, since BLF would read trailing digits of it as a channel number. Crash-safe: the log reaches
+    the file at its first frame and then at least once every ``flush_every_s`` of frame time (a BLF file as
+    a complete file, ``DurableBLFWriter``; a text log by flushing it), so a killed node loses at most the
+    last second and leaves a readable file with absolute timestamps.
     """
 
-    def __init__(self, path: str):
+    def __init__(self, path: str, flush_every_s: float = FLUSH_EVERY_S):
         self.path = path
+        self.flush_every_s = flush_every_s
         self.writer: can.Listener | None = None
+        self._next_flush_s = math.inf
 
     def on_message_received(self, msg: can.Message) -> None:
         if self.writer is None:
-            self.writer = can.Logger(self.path)
+            self.writer = DurableBLFWriter(self.path) if self.path.lower().endswith(".blf") else can.Logger(self.path)
+            self._next_flush_s = -math.inf
         msg.channel = None
         self.writer.on_message_received(msg)
+        if msg.timestamp >= self._next_flush_s:
+            self.flush()
+            self._next_flush_s = msg.timestamp + self.flush_every_s
+
+    def flush(self) -> None:
+        """Everything logged so far onto the file (as a complete BLF file for ``.blf``)."""
+        if isinstance(self.writer, DurableBLFWriter):
+            self.writer.commit()
+            return
+        file = getattr(self.writer, "file", None)  # python-can's text writers (ASC, candump .log...)
+        if file is not None:
+            file.flush()
 
     def stop(self) -> None:
         if self.writer is not None:

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from hil.core.checks import checks_from_list
 from hil.core.config_loader import SCENARIO_DIR, ConfigError, build, read_yaml
 from hil.core.faults import faults_from_list
+from hil.core.node_faults import node_faults_from_list
 
 
 class Profile:
@@ -97,6 +98,7 @@ class Scenario:
     variations: tuple[str, ...] = ()
     plant: dict = field(default_factory=dict)
     faults: tuple = ()  # hil.faults.Fault entries: CAN faults injected on the bench wire
+    node_faults: tuple = ()  # hil.core.node_faults.NodeFault entries: nodes killed (real-time runs only)
     checks: tuple = ()  # hil.scenario_checks.Check entries: pass/fail criteria on summary.json
     tcu: TcuScenarioOptions = TcuScenarioOptions()
     source: str = "<defaults>"
@@ -128,11 +130,13 @@ def scenario_from_mapping(data: dict, source: str) -> Scenario:
         variations = [variations]
     if not isinstance(variations, (list, tuple)) or not all(isinstance(v, str) for v in variations):
         raise ConfigError(f"{source}: variations: expected a list of variation names")
-    faults = faults_from_list(data.pop("faults", None), source)
+    fault_list = data.pop("faults", None)
+    faults = faults_from_list(fault_list, source)
+    node_faults = node_faults_from_list(fault_list, source)
     checks = checks_from_list(data.pop("checks", None), source)
     scenario = build(Scenario, data, source)
     return Scenario(**{**scenario.__dict__, **profiles, "plant": plant, "variations": tuple(variations),
-                       "faults": faults, "checks": checks, "source": source})
+                       "faults": faults, "node_faults": node_faults, "checks": checks, "source": source})
 
 
 def load_scenario(name_or_path: str) -> Scenario:

@@ -2,7 +2,10 @@
 
 Every run gets the same keys, in this order: ``scenario, mode, bus, duration_s, cycles, pressure_error_bar,
 slip_error_rpm, timing, frames, interrupted, e2e, diagnosis, faults_injected, plant, expected_cycles,
-incomplete, replay`` (null where a figure does not exist for the kind of run, e.g. a replay's plant ticks).
+incomplete, replay, status, failure`` (null where a figure does not exist for the kind of run, e.g. a replay's
+plant ticks, or a figure a dead node never reported). ``status`` is ``"ok"``, ``"failed"`` (``failure``:
+``{node, reason}``, the first thing that went wrong: a node or server death, a bus error, an early stop) or
+``"interrupted"`` (Ctrl-C / SIGTERM, data kept); ``failure`` is null unless failed.
 The error figures come from the run's signals through ``hil.core.metrics`` (one estimation window); a run
 with a run directory passes what its ``signals.csv`` holds, so ``hil report`` recomputes the same numbers.
 """
@@ -22,7 +25,8 @@ STATUS_ENUMS = {ADAPTIVE: AdaptiveStatus}  # the names of an estimator's status 
 LEGACY_ESTIMATOR_KEYS = (("pred", "predictor"), ("luen", "luenberger"), ("kf", "kalman"))
 SUMMARY_KEYS = ("scenario", "mode", "bus", "duration_s", "cycles", "pressure_error_bar", "slip_error_rpm", "timing",
                 "frames", "interrupted", "e2e", "diagnosis", "faults_injected", "plant", "expected_cycles",
-                "incomplete", "replay")
+                "incomplete", "replay", "status", "failure")
+STATUS_OK, STATUS_FAILED, STATUS_INTERRUPTED = "ok", "failed", "interrupted"
 
 
 def merge_counts(*counts: dict) -> dict:
@@ -100,6 +104,18 @@ class PlantFacts:
 
 
 @dataclass(frozen=True)
+class Failure:
+    """Why a run failed: ``node`` (``plant``, ``tcu``, ``server``, ``bus``) and one line of ``reason``, e.g.
+    ``Failure("plant", "process killed by SIGKILL at t=7.31 s")``."""
+
+    node: str
+    reason: str
+
+    def to_dict(self) -> dict:
+        return {"node": self.node, "reason": self.reason}
+
+
+@dataclass(frozen=True)
 class RunFacts:
     """What a run engine knows of its run, beside the signals."""
 
@@ -117,11 +133,24 @@ class RunFacts:
     incomplete: bool = False  # the TCU stopped early (real time)
     plant: PlantFacts = PlantFacts()
     replay: dict | None = None  # replay runs: log, log_frames, input_frames_played, vs_log
+    failure: Failure | None = None  # what went wrong first (None: nothing; an incomplete run blames the TCU)
+
+
+def run_status(facts: RunFacts, cycles: int) -> tuple[str, Failure | None]:
+    """``(status, failure)`` of a run: failed with the engine's failure, or with the TCU's early stop (an
+    incomplete run); interrupted on Ctrl-C / SIGTERM; else ok."""
+    failure = facts.failure
+    if failure is None and facts.incomplete:
+        failure = Failure("tcu", f"stopped after {cycles} of {facts.expected_cycles} cycles")
+    if failure is not None:
+        return STATUS_FAILED, failure
+    return (STATUS_INTERRUPTED if facts.interrupted else STATUS_OK), None
 
 
 def build_summary(facts: RunFacts, signals: dict[str, np.ndarray]) -> dict:
     """``summary.json`` of a run: ``facts`` plus the error figures of ``signals`` (keys: ``SUMMARY_KEYS``)."""
     errors = error_summary(signals)
+    status, failure = run_status(facts, int(signals["t_s"].size))
     summary = {
         "scenario": facts.scenario,
         "mode": facts.mode,
@@ -140,5 +169,7 @@ def build_summary(facts: RunFacts, signals: dict[str, np.ndarray]) -> dict:
         "expected_cycles": facts.expected_cycles,
         "incomplete": facts.incomplete,
         "replay": facts.replay,
+        "status": status,
+        "failure": failure.to_dict() if failure is not None else None,
     }
     return summary

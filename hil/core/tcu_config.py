@@ -32,7 +32,8 @@ class BusConfig:
     interface: str = "virtual"
     channel: str = "tcc-hil"
     bitrate: int = field(default=500_000, metadata={"min": 10_000, "max": 1_000_000})
-    remote_url: str = "ws://127.0.0.1:54701"
+    remote_url: str = ""  # empty: hil run --bus remote serves on a free loopback port; a node joins :54701
+    remote_token: str = ""  # optional: the bench's server admits only clients that know it
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from hil.core.bus import open_bus
 from hil.core.config import BenchConfig, BusConfig
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
 from hil.core.frame_clock import FrameClock
+from hil.core.parent_watch import die_with_parent
 from hil.core.plant_assembly import build_plant_node
 from hil.engines.stop import StopRequest
 from tcc_can.codec import Codec
@@ -25,10 +26,12 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     """``hil plant``: publish every 10 ms in real time until ``duration_s`` or SIGTERM/SIGINT.
 
     With ``wait_for_tcu`` the simulation holds its initial state (still publishing) until the first TCC
-    command arrives, so a TCU started a moment later meets the scenario's initial condition.
+    command arrives, so a TCU started a moment later meets the scenario's initial condition. A bus error stops
+    it cleanly (plant.json written), then raises one line; started by ``hil run``, it stops when that dies.
     """
+    die_with_parent()
     codec = Codec.from_dbc()
-    check_faults(scenario, codec)  # before the bus is opened
+    check_faults(scenario, codec, node_faults_allowed=True)  # before the bus is opened; hil run kills nodes
     frame_clock = FrameClock(wall_clock=True)  # frames carry the wall-clock time they are sent at
     bus = with_faults(open_bus(bus_cfg), scenario, codec, frame_clock)
     try:

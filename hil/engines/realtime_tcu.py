@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import signal
+import time
 
 import can
 
@@ -10,6 +11,7 @@ from hil.core import recorder
 from hil.core.bus import open_bus
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
 from hil.core.frame_clock import FrameClock
+from hil.core.parent_watch import die_with_parent
 from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink
 from hil.core.summary import error_summary
 from hil.core.tcu_assembly import build_tcu_node
@@ -19,13 +21,20 @@ from tcc_can.codec import Codec
 from tcu_emulator.scheduler import PeriodicScheduler, RealClock, period_statistics_us
 
 TCU_RESULT_FILE = "tcu.json"
+TCU_STARTED_FILE = "tcu.started"  # {"wall_clock_s": time of cycle 0}: where t = 0 s of the run is
 
 
 def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
                      observer_design_file: str | None = None) -> dict:
-    """``hil tcu``: the 100 Hz task in real time for ``duration_s``; writes signals.csv, can.blf, tcu.json."""
+    """``hil tcu``: the 100 Hz task in real time for ``duration_s``; writes signals.csv, can.blf, tcu.json.
+
+    Both logs reach the disk at least once a second, so a killed TCU keeps all but its last second; a bus
+    error (e.g. the python-can-remote server gone) stops the task cleanly with the files written, then
+    raises one line. Started by ``hil run``, it stops (SIGTERM) when that parent dies.
+    """
+    die_with_parent()
     codec = Codec.from_dbc()
-    check_faults(scenario, codec)  # before the bus is opened
+    check_faults(scenario, codec, node_faults_allowed=True)  # before the bus is opened; hil run kills nodes
     os.makedirs(out_dir, exist_ok=True)
     frame_clock = FrameClock(wall_clock=True)  # frames carry the wall-clock time they are sent at
     can_log = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
@@ -47,7 +56,9 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
     try:
         while scheduler.index < n_cycles and not stop.requested:
             timing = scheduler.wait_next()
-            t0 = timing.due_s if t0 is None else t0
+            if t0 is None:
+                t0 = timing.due_s
+                recorder.write_json(os.path.join(out_dir, TCU_STARTED_FILE), {"wall_clock_s": time.time()})
             node.cycle(timing.due_s - t0, late=timing.missed_before > 0)
     except (can.CanError, OSError) as exc:  # the bus went away: keep what was recorded, then report
         failure = f"bus failed after {node.k} cycles: {exc}"
