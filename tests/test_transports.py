@@ -16,9 +16,10 @@ import cantools
 import numpy as np
 import pytest
 
-from hil.core.bus import free_loopback_port, socketcan_available
+from hil.core.bus import RemoteServer, free_loopback_port, socketcan_available
 from hil.core.recorder import read_signals_csv
 from hil.core.summary import SUMMARY_KEYS, pressure_error_summary
+from hil.core.tcu_config import BusConfig
 from tcc_can.codec import DEFAULT_DBC_PATH
 
 PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -119,7 +120,46 @@ def test_ctrl_c_keeps_what_was_recorded(tmp_path):
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 0, stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["interrupted"] is True
+    assert summary["interrupted"] is True and summary["status"] == "interrupted" and summary["failure"] is None
     rows = (out / "signals.csv").read_text().splitlines()
     assert summary["cycles"] == len(rows) - 1 > 50
     assert summary["duration_s"] < 60
+
+
+@pytest.mark.two_process
+def test_two_remote_runs_back_to_back_on_a_free_port_then_on_the_same_port(tmp_path):
+    """Without --remote-url the bench serves on a free loopback port and prints it; a second run on that very
+    port right after the first (its sockets in TIME_WAIT) starts too (the issue: "port 54701 ... is in use")."""
+    pytest.importorskip("can_remote")
+    first = _hil("run", "--bus", "remote", "--duration", "2", "--out", str(tmp_path / "a"))
+    assert first.returncode == 0, first.stderr
+    line = first.stdout.splitlines()[0]
+    assert line.startswith("bus: python-can-remote server on ws://127.0.0.1:")
+    url = line.split(" on ")[1]
+    assert json.loads((tmp_path / "a" / "summary.json").read_text())["bus"] == f"remote:{url}"
+    second = _hil("run", "--bus", "remote", "--remote-url", url, "--duration", "2", "--out", str(tmp_path / "b"))
+    assert second.returncode == 0, second.stderr
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["bus"] == f"remote:{url}"
+
+
+@pytest.mark.two_process
+def test_interface_remote_joins_a_running_server_and_starts_none(tmp_path):
+    """-i remote -c URL: the nodes join the server that runs (here one with a token), the bench starts no other."""
+    pytest.importorskip("can_remote")
+    with RemoteServer(BusConfig(remote_token="t0ken"), log_path=str(tmp_path / "server.log")) as server:
+        out = tmp_path / "run"
+        proc = _hil("run", "-i", "remote", "-c", server.url, "--remote-token", "t0ken", "--duration", "2",
+                    "--out", str(out))
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stdout.splitlines()[0] == f"bus: joining the python-can-remote server on {server.url}"
+        assert server.process.poll() is None  # still serving: the run did not own it
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["status"] == "ok" and summary["bus"] == f"remote:{server.url}"
+        assert not (out / "remote-server.log").exists()
+        # on this server: the bench's check that it admits us (joins and leaves), the plant, the TCU
+        assert (tmp_path / "server.log").read_text().count("bus request") == 3
+        refused = _hil("run", "-i", "remote", "-c", server.url, "--duration", "2", "--out", str(tmp_path / "x"))
+        assert refused.returncode == 2 and "the server refused the connection" in refused.stderr
+    gone = _hil("run", "-i", "remote", "-c", server.url, "--duration", "2", "--out", str(tmp_path / "y"))
+    assert gone.returncode == 2 and "no python-can-remote server answers there" in gone.stderr

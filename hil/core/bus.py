@@ -148,16 +148,17 @@ def remote_port(cfg: BusConfig) -> int:
 
 
 def check_remote_server(cfg: BusConfig, timeout_s: float = 2.0) -> None:
-    """Refuse to join a python-can-remote server that nothing serves (``ConfigError``, one line)."""
-    url = remote_client_url(cfg)
-    parsed = urlparse(url)
+    """Refuse to join a python-can-remote server that nothing serves, or that refuses us (a token it wants):
+    ``ConfigError``, one line. The check joins and leaves again, sending nothing."""
+    parsed = urlparse(remote_client_url(cfg))
     try:
-        port = parsed.port or DEFAULT_REMOTE_PORT
-        with socket.create_connection((parsed.hostname or "127.0.0.1", port), timeout=timeout_s):
+        with socket.create_connection((parsed.hostname or "127.0.0.1", parsed.port or DEFAULT_REMOTE_PORT),
+                                      timeout=timeout_s):
             pass
     except (OSError, ValueError) as exc:
         raise ConfigError(f"bus remote:{cfg.remote_url}: no python-can-remote server answers there ({exc}); "
                           "start one, or use --bus remote for the bench's own") from None
+    open_bus(cfg).shutdown()
 
 
 def free_loopback_port() -> int:

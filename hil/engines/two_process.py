@@ -20,7 +20,7 @@ import time
 from dataclasses import dataclass, field
 
 from hil.core import recorder
-from hil.core.bus import RemoteServer, bus_label
+from hil.core.bus import REMOTE_TOKEN_ENV, RemoteServer, bus_label
 from hil.core.config import BenchConfig, BusConfig
 from hil.core.node_faults import NodeFault
 from hil.core.observer_design_setup import design_all_gears, write_designs
@@ -229,6 +229,8 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
         if os.path.exists(os.path.join(out_dir, stale)):
             os.remove(os.path.join(out_dir, stale))
     env = child_environment()  # the nodes die with this process
+    if bus_cfg.remote_token:  # in their environment, not on their command lines (a process list shows those)
+        env[REMOTE_TOKEN_ENV] = bus_cfg.remote_token
     plant_log = open(os.path.join(out_dir, "plant.log"), "wb")
     tcu_log = open(os.path.join(out_dir, "tcu.log"), "wb")
     plant = subprocess.Popen(node_command("plant", bus_args, config_path, scenario_arg, duration_s + 30.0,
