@@ -34,6 +34,21 @@ plant_node:
 
 tcu:
   cycle_s: 0.01
+  # What a car can have: E2E-valid PT_Speeds / PT_EngineTorque frames outside these are rejected
+  # (frames.rejected_by_reason.plausibility, an E2E error: the TCU goes to its fail-safe). Besides these:
+  # DBC ranges, gear 1..number of gears, throttle 0-100 %, SlipSpeed = EngineSpeed - TurbineSpeed within
+  # 0.6 rpm (the signals' resolutions). Measured on the plant: at most 53 rpm per cycle (5,300 rpm/s), torque
+  # at most on the curve below (+ its ECU error), at least -18.5 N m (tcu_emulator/plausibility.py).
+  plausibility:
+    engine_speed_max_rpm: 8000.0          # the engine's redline is 6500 rpm
+    turbine_speed_max_rpm: 8000.0
+    vehicle_speed_max_kph: 260.0
+    engine_speed_rate_max_rpm_per_s: 20000.0   # free revving: ~183 N m / 0.2 kg m^2 = 8,700 rpm/s
+    # full-load curve of the 2.0 L engine (supplier data), with the idle governor's 60 N m reserve below idle
+    engine_full_load_speed_rpm: [0, 600, 1000, 1500, 2000, 2500, 3000, 3500, 4000, 4500, 5000, 5500, 6000, 6500]
+    engine_full_load_torque_nm: [60, 155, 130, 150, 160, 168, 175, 180, 183, 180, 174, 165, 150, 120]
+    engine_drag_torque_nm: 25.0           # friction at the redline (coast), as a positive number
+    engine_torque_margin_nm: 30.0         # beyond the curve and the drag: the estimate's error (10 N m) and lag
 
 controller:
   kp_bar_per_rpm: 0.004

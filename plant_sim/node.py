@@ -19,6 +19,7 @@ import can
 
 from tcc_can import messages
 from tcc_can.enums import TccMode
+from tcc_can.plausibility import DbcRanges
 
 from .actuator import solenoid_pressure_bar
 from .pressure_sensor import PressureSensor, PressureSensorParams
@@ -54,7 +55,9 @@ class PlantNode:
         self.environment = environment
         self.params = params
         self.stamp = stamp  # stamp(t_s): timestamp (s) of a frame sent at node time t_s (s)
-        self.receiver = codec.receiver([MSG_TCC_COMMAND], sends=messages.PLANT_SENDS)
+        # a command outside the DBC (duty beyond 0-100 %, a mode not in TccMode's table) is rejected (plausibility)
+        self.receiver = codec.receiver([MSG_TCC_COMMAND], sends=messages.PLANT_SENDS,
+                                       plausibility=DbcRanges([codec.spec(MSG_TCC_COMMAND)]).problem)
         self.speeds_sender = codec.sender(MSG_SPEEDS)
         self.torque_sender = codec.sender(MSG_ENGINE_TORQUE)
         self.truth_sender = codec.sender(MSG_PRESSURE_TRUE)

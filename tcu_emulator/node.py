@@ -19,6 +19,7 @@ from tcc_can import messages
 from tcc_can.e2e import STATES, VALID, E2EStateMachine, E2ESupervisionParams
 from tcc_can.enums import ObserverStatus, TccMode
 from tcu_emulator.diagnosis import STATE_CODES as DIAG_STATE_CODES
+from tcu_emulator.plausibility import InputPlausibility, InputPlausibilityLimits
 from tcu_emulator.signal_columns import LUENBERGER, PUBLISHED, ROBUST, column_names, log_only_estimators
 
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
@@ -41,6 +42,7 @@ class TcuParams:
     duty_min_pct: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0})
     duty_max_pct: float = field(default=100.0, metadata={"min": 0.0, "max": 100.0})
     e2e: E2ESupervisionParams = E2ESupervisionParams()
+    plausibility: InputPlausibilityLimits = InputPlausibilityLimits()  # what a car can have (E2E-valid inputs)
 
 
 class InverseStaticMap:
@@ -154,7 +156,12 @@ class TcuNode:
         self.inverse_map = None if actuator_model is None else InverseStaticMap(
             lambda duty: actuator_model.static_pressure_bar(duty, model_kind), params.duty_min_pct,
             params.duty_max_pct)
-        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_PRESSURE_TRUE], sends=messages.TCU_SENDS)
+        self.inputs = CanInputs()
+        # E2E-valid inputs no car can have are rejected (plausibility: an E2E ERROR); rates against the last accepted
+        self.plausibility = InputPlausibility(params.plausibility, codec, len(drivetrain.cal.overall_ratio_by_gear),
+                                              params.cycle_s, self.inputs)
+        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_PRESSURE_TRUE], sends=messages.TCU_SENDS,
+                                       plausibility=self.plausibility.problem)
         # AUTOSAR E2E supervision of the inputs the TCU acts on (the bench frame is log-only)
         self.e2e = {name: E2EStateMachine(params.e2e) for name in SUPERVISED_MESSAGES}
         self.e2e_state_cycles = {name: dict.fromkeys(STATES, 0) for name in SUPERVISED_MESSAGES}
@@ -162,7 +169,6 @@ class TcuNode:
         self._was_valid = False
         self.command_sender = codec.sender(MSG_TCC_COMMAND)
         self.observer_sender = codec.sender(MSG_OBSERVER)
-        self.inputs = CanInputs()
         self.bench_pressure_bar = math.nan  # log only
         self.duty_pct = 0.0
         self.mode = TccMode.OPEN

@@ -65,10 +65,10 @@ def test_study_paper_figures_are_the_window_of_signals_csv(initial_error_study):
         assert f["ratio_to_reference"] == pytest.approx(mse[name] / mse["pred"], rel=1e-9)
     assert study["reference_predictor"]["estimator"] == "pred"
     # the README's study table, initial-error row, to its printed digits (lockstep is deterministic)
-    readme = {"mse_observer": (0.0165, 5e-5), "mse_luenberger": (0.0111, 5e-5), "mse_predictor": (0.0170, 5e-5),
-              "mse_kalman": (0.0165, 5e-5), "ratio_observer_predictor": (0.97, 5e-3),
-              "frac_within_0p1_bar": (0.42, 5e-3), "convergence_s": (0.15, 5e-3),
-              "slip_rms_rpm": (7.1, 0.05), "slip_rms_rpm_cascade": (6.2, 0.05)}
+    readme = {"mse_observer": (0.0131, 5e-5), "mse_luenberger": (0.0111, 5e-5), "mse_predictor": (0.0170, 5e-5),
+              "mse_kalman": (0.0165, 5e-5), "ratio_observer_predictor": (0.77, 5e-3),
+              "frac_within_0p1_bar": (0.49, 5e-3), "convergence_s": (0.13, 5e-3),
+              "slip_rms_rpm": (7.1, 0.05), "slip_rms_rpm_cascade": (5.9, 0.05)}
     for key, (value, tol) in readme.items():
         assert m[key] == pytest.approx(value, abs=tol), key
     # initial-error alone has one acceptance check, the convergence within 0.3 s, met: exit 0

@@ -3,7 +3,7 @@
 name: mu-sweep
 scenarios: [paper-torque-error]
 variations: [[mu_low], [], [mu_high]]
-configs:
-  paper-gains: {}
-  strong-gains: {observer: {p11_scale: 10}}
+configs:  # the paper's design (block-diagonal P, eps 0.5 rad/s), not the bench's default robust observer
+  paper-gains: {observer: {robust_design: blockdiag, boundary_layer: fixed}}
+  strong-gains: {observer: {robust_design: blockdiag, boundary_layer: fixed, p11_scale: 10}}
 duration_s: 10

@@ -62,15 +62,16 @@ class ObserverConfig:
     # every estimator starts where the predictor starts (the model's steady state at the first duty), plus the
     # scenario's initial error; false: at 0 bar plus that error (before issue 10)
     init_from_predictor: bool = True
-    # the robust observer's Lyapunov structure (README "The observer"): blockdiag (the paper's: the switching term
+    # the robust observer's Lyapunov structure (README "The observer"; the default measured best there: full, dc_trust
+    # 0.1, boundary layer from the noise): blockdiag (the paper's: the switching term
     # acts on the slip row only) | full (P full: blockdiag in sliding coordinates; the switching term reaches the
     # pressure states, reading dc_trust of a slow slip-row residual as pressure; band_gain_per_s: extra x2 gain;
     # both used by full only)
-    robust_design: str = "blockdiag"
-    dc_trust: float = field(default=0.0, metadata={"min": 0.0, "max": 0.99})
+    robust_design: str = "full"
+    dc_trust: float = field(default=0.1, metadata={"min": 0.0, "max": 0.99})
     band_gain_per_s: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0e4})
     # boundary layer: fixed (eps_radps) | noise (sized from the slip resolution and the torque-error bound)
-    boundary_layer: str = "fixed"
+    boundary_layer: str = "noise"
     slip_resolution_rpm: float = field(default=0.1, metadata={"min": 0.0, "max": 100.0})
 
 
@@ -133,6 +134,9 @@ def check_tcu_consistency(cfg: TcuSideConfig, source: str, n_gears: int | None =
     e2e_problems = cfg.tcu.e2e.problems()
     if e2e_problems:
         raise ConfigError(f"{source}: tcu.e2e: {e2e_problems[0]}")
+    plausibility_problems = cfg.tcu.plausibility.problems()
+    if plausibility_problems:
+        raise ConfigError(f"{source}: tcu.plausibility: {plausibility_problems[0]}")
     cal = cfg.calibration
     n_gears = len(cal.vehicle_inertia_by_gear_kgm2) if n_gears is None else n_gears
     for key in ("vehicle_inertia_by_gear_kgm2", "overall_ratio_by_gear"):
