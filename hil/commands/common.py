@@ -6,6 +6,7 @@ import contextlib
 import datetime
 import os
 import shutil
+import sys
 from dataclasses import replace
 
 import can
@@ -157,3 +158,5 @@ def print_summary(summary: dict, out: str) -> None:
           f"{fmt(se.get('steady_rms'), '.2f')} rpm ({se.get('steady_after_step_s', 0)} s after a target change)  "
           f"pressure error rms {fmt(pe['rms'])} bar, max {fmt(pe['max_abs'])} bar")
     print(f"results in {out}/ (summary.json, signals.csv, can.blf)")
+    for warning in summary.get("warnings") or ():  # what the bus did that the scenario did not ask for
+        print(f"warning: {warning}", file=sys.stderr)

@@ -5,8 +5,10 @@ and ``min`` together give a band), where the path names a number in ``summary.js
 ``slip_error_rpm.steady_rms``, ``frames.rejected``, ``e2e.failsafe_entries``,
 ``e2e.messages.PT_Speeds.cycles_by_state.INVALID``), or, with ``equals:`` only, a string (``{metric: status,
 equals: failed}``, ``{metric: failure.node, equals: plant}``: what a scenario with a ``kill`` fault expects).
-Every scenario also gets the bench's own checks: the run completed, its estimates stayed finite, and no
-frame was rejected unless the scenario injects faults.
+Every scenario also gets the bench's own checks: the run completed, its estimates stayed finite, no frame
+was rejected and the TCU never entered its fail-safe unless the scenario injects faults, no frame was
+implausible (none of the fault kinds makes one), and no frame of another sender was on the bus (unless a
+fault puts foreign frames there).
 
 ``hil test-scenarios`` (hil.studies.scenario_tests) runs scenarios and evaluates these.
 """
@@ -16,6 +18,8 @@ import math
 from dataclasses import dataclass
 
 from hil.core.config_loader import ConfigError
+from hil.core.run_warnings import FOREIGN_FRAME_FAULT_KINDS
+from tcc_can.codec import REJECT_PLAUSIBILITY
 
 BOUND_KEYS = ("max", "min", "equals")
 
@@ -123,8 +127,19 @@ def bench_checks(summary: dict, scenario) -> list[tuple[str, str | None]]:
     pe = summary.get("pressure_error_bar", {})
     finite = all(x is None or math.isfinite(x) for x in (pe.get("rms"), pe.get("predictor", {}).get("rms")))
     out.append(("estimates finite", None if finite else "pressure estimate not finite"))
+    frames = summary["frames"]
     if not scenario.faults:
-        rejected = summary["frames"]["rejected"]
+        rejected = frames["rejected"]
         out.append(("no frame rejected", None if not rejected else
-                    f"{rejected} frames rejected without injected faults ({summary['frames']['rejected_by_reason']})"))
+                    f"{rejected} frames rejected without injected faults ({frames['rejected_by_reason']})"))
+        failsafe = (summary.get("e2e") or {}).get("failsafe_entries") or 0
+        out.append(("no fail-safe entry", None if not failsafe else
+                    f"{failsafe} fail-safe entries without injected faults"))
+    implausible = (frames.get("rejected_by_reason") or {}).get(REJECT_PLAUSIBILITY, 0)
+    out.append(("no implausible frame", None if not implausible else
+                f"{implausible} frames rejected as implausible (no injected fault makes one)"))
+    if not any(fault.kind in FOREIGN_FRAME_FAULT_KINDS for fault in scenario.faults):
+        ignored = frames.get("ignored_by_reason") or {}
+        out.append(("no frame of another sender", None if not sum(ignored.values()) else
+                    f"{sum(ignored.values())} frames on the bus that are not the bench's ({ignored})"))
     return out

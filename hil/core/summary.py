@@ -5,7 +5,10 @@ slip_error_rpm, timing, frames, interrupted, e2e, diagnosis, faults_injected, pl
 incomplete, replay, status, failure`` (null where a figure does not exist for the kind of run, e.g. a replay's
 plant ticks, or a figure a dead node never reported). ``status`` is ``"ok"``, ``"failed"`` (``failure``:
 ``{node, reason}``, the first thing that went wrong: a node or server death, a bus error, an early stop) or
-``"interrupted"`` (Ctrl-C / SIGTERM, data kept); ``failure`` is null unless failed.
+``"interrupted"`` (Ctrl-C / SIGTERM, data kept); ``failure`` is null unless failed. ``warnings``: a list of
+one-line strings, always present (``hil.core.run_warnings``: rejects or fail-safe entries without injected
+faults, implausible frames, frames on the bus that are not the bench's, lost frames); ``frames`` holds
+``ignored_by_reason`` (``unknown_id``, ``extended_id``, ``own_id``: frames never decoded as the bench's).
 The error figures come from the run's signals through ``hil.core.metrics`` (one estimation window); a run
 with a run directory passes what its ``signals.csv`` holds, so ``hil report`` recomputes the same numbers.
 """
@@ -16,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hil.core import metrics
+from hil.core.run_warnings import run_warnings
 from tcu_emulator.adaptive_estimator import AdaptiveStatus
 from tcu_emulator.signal_columns import ADAPTIVE
 
@@ -25,7 +29,7 @@ STATUS_ENUMS = {ADAPTIVE: AdaptiveStatus}  # the names of an estimator's status 
 LEGACY_ESTIMATOR_KEYS = (("pred", "predictor"), ("luen", "luenberger"), ("kf", "kalman"))
 SUMMARY_KEYS = ("scenario", "mode", "bus", "duration_s", "cycles", "pressure_error_bar", "slip_error_rpm", "timing",
                 "frames", "interrupted", "e2e", "diagnosis", "faults_injected", "plant", "expected_cycles",
-                "incomplete", "replay", "status", "failure")
+                "incomplete", "replay", "status", "failure", "warnings")
 STATUS_OK, STATUS_FAILED, STATUS_INTERRUPTED = "ok", "failed", "interrupted"
 
 
@@ -171,5 +175,6 @@ def build_summary(facts: RunFacts, signals: dict[str, np.ndarray]) -> dict:
         "replay": facts.replay,
         "status": status,
         "failure": failure.to_dict() if failure is not None else None,
+        "warnings": run_warnings(facts.mode, facts.frames, facts.e2e, facts.faults_injected),
     }
     return summary
