@@ -15,7 +15,7 @@ class DbcRanges:
     """``problem(name, values)``: None if every signal of DBC message ``name`` is inside its DBC range (and a
     value of its ``VAL_`` table), else one line saying which is not. Messages not given are not checked."""
 
-    def __init__(self, specs):
+    def __init__(self, specs) -> None:
         self._checks: dict[str, tuple] = {}
         for spec in specs:
             checks = []

@@ -48,13 +48,13 @@ def _convert(value, tp, where: str, source: str):
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{source}: {where}: expected a list, got {type(value).__name__}")
-        args = typing.get_args(tp) or (float, ...)
-        if args[-1] is Ellipsis:  # tuple[X, ...]: any length
-            item_types = [args[0]] * len(value)
+        item_args = typing.get_args(tp) or (float, ...)
+        if item_args[-1] is Ellipsis:  # tuple[X, ...]: any length
+            item_types = [item_args[0]] * len(value)
         else:  # tuple[X, Y]: exactly that many, e.g. a [low, high] range
-            if len(value) != len(args):
-                raise ConfigError(f"{source}: {where}: expected a list of {len(args)} values, got {len(value)}")
-            item_types = list(args)
+            if len(value) != len(item_args):
+                raise ConfigError(f"{source}: {where}: expected a list of {len(item_args)} values, got {len(value)}")
+            item_types = list(item_args)
         return tuple(_convert(v, item_type, f"{where}[{i}]", source)
                      for i, (v, item_type) in enumerate(zip(value, item_types)))
     if tp is bool:
@@ -131,9 +131,8 @@ def read_yaml(path: str) -> dict:
         raise ConfigError(f"{path}: not a YAML text file (character #x{exc.character:04x} at offset "
                           f"{exc.position})") from None
     except yaml_loader.DuplicateKeyError as exc:
-        mark = exc.problem_mark
-        raise ConfigError(f"{path}: line {mark.line + 1}: {exc.problem} (a key may be given once per "
-                          "mapping)") from None
+        line = f"line {exc.problem_mark.line + 1}: " if exc.problem_mark is not None else ""
+        raise ConfigError(f"{path}: {line}{exc.problem} (a key may be given once per mapping)") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" line {mark.line + 1}" if mark is not None else ""

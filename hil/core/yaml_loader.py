@@ -41,7 +41,7 @@ class BenchYamlLoader(yaml.SafeLoader):
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
-            seen: set = set()
+            seen = set()
             for key_node, _ in node.value:
                 if key_node.tag == MERGE_TAG:  # "<<: *anchor": merged keys may be overridden, by YAML's rules
                     continue
