@@ -186,3 +186,24 @@ def test_identify_on_the_rigs_transducer_figures_are_the_readmes(tmp_path):
     assert np.max(np.abs(rows["pressure_bar"] * 100 - np.round(rows["pressure_bar"] * 100))) < 1e-6
     error = (rows["pressure_bar"] - rows["pressure_true_bar"])[fit]
     assert 0.01 < error.std() < 0.1  # noise plus what the lag takes off the ripple and the fast swings
+
+
+@pytest.mark.slow
+def test_the_band_model_is_what_identify_over_the_band_writes(tmp_path):
+    """``configs/actuator_model_band.yaml`` (selected by configs/band-model.yaml) is ``hil identify --center 67
+    --amplitude 10 --static-from-staircase --no-pwm-ripple`` key for key: the dynamics from a 57-77 % multisine,
+    phi from the 40-90 % staircase, fitted to the rig's transducer. README figures: 5.56 Hz, zeta 0.61, phi
+    degree 3, validation free-run MSE 0.0103 bar^2 against the sensed data and the truth; ~12 s."""
+    code, data, _ = _identify(tmp_path, "--center", "67", "--amplitude", "10", "--static-from-staircase",
+                              "--no-pwm-ripple")
+    assert code == 0
+    assert data["excitation"]["offset_pct"] == 67.0 and data["excitation"]["amplitude_pct"] == 10.0
+    assert data["measurement"]["pressure"] == "BENCH_PressureSensor" and data["measurement"]["pwm_ripple"] is False
+    ham = data["hammerstein"]
+    assert ham["phi_source"] == "staircase" and ham["degree"] == 3
+    assert ham["natural_frequency_hz"] == pytest.approx(5.56, abs=0.005)
+    assert ham["damping"] == pytest.approx(0.61, abs=0.005)
+    assert data["metrics"]["validation"]["sim_mse_hammerstein"] == pytest.approx(0.0103, abs=5e-5)
+    assert data["metrics_against_truth"]["validation"]["sim_mse_hammerstein"] == pytest.approx(0.0103, abs=5e-5)
+    with open(load_bench_config("configs/band-model.yaml").actuator_model_file, encoding="utf-8") as fh:
+        assert data == yaml.safe_load(fh)
