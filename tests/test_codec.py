@@ -18,7 +18,7 @@ def _payload_signals(message):
 
 def test_matrix_is_500k_11bit_10ms_and_every_frame_e2e_protected():
     assert CODEC.bitrate() == 500_000
-    assert len(DB.messages) == 5
+    assert len(DB.messages) == 6  # five control and bench frames and BENCH_PressureSensor
     for m in DB.messages:
         assert not m.is_extended_frame and m.frame_id < 0x800
         assert m.cycle_time == 10
