@@ -71,8 +71,17 @@ def test_study_paper_figures_are_the_window_of_signals_csv(initial_error_study):
               "slip_rms_rpm": (7.1, 0.05), "slip_rms_rpm_cascade": (5.9, 0.05)}
     for key, (value, tol) in readme.items():
         assert m[key] == pytest.approx(value, abs=tol), key
-    # initial-error alone has one acceptance check, the convergence within 0.3 s, met: exit 0
-    assert study["acceptance"] == {"initial_error_converges_within_0p3_s": True} and code == 0
+    # initial-error's acceptance checks, each recomputed from the figures: convergence within 0.3 s (met),
+    # the nominal car's RMS <= 0.02 bar and >= 99.5 % within 0.1 bar (issue 10: not met); a missed check: exit 1
+    est = m["estimators"]["est"]
+    assert study["acceptance"] == {
+        "initial_error_converges_within_0p3_s": m["convergence_s"] <= 0.3,
+        "nominal_default_rms_le_0p02_bar": est["rms_bar"] <= 0.02,
+        "nominal_default_within_0p1_ge_0p995": est["within_0p1"] >= 0.995,
+        "convergence_from_1_bar_le_0p3_s": est["convergence_s"] <= 0.3}
+    assert study["acceptance"]["initial_error_converges_within_0p3_s"] is True
+    assert study["acceptance"]["nominal_default_rms_le_0p02_bar"] is False  # RMS 0.114 bar (README)
+    assert code == 1  # the study ran; a target is missed
 
 
 def test_summary_study_and_report_give_the_same_estimator_figures(initial_error_study):

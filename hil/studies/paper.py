@@ -96,7 +96,27 @@ def run_paper(args) -> int:
     return 0 if all(study["acceptance"].values()) else 1  # 1: the study ran but missed its targets
 
 
+DEFAULT_ESTIMATOR = "est"  # what TCU_Observer's PressureEst carries (the paper's robust observer)
+SHIPPED_ESTIMATORS = ("est", "luen", "kf", "adaptive")  # what the TCU runs beside the reference predictor
+ACTUATOR_MISMATCH_SCENARIOS = ("actuator-hot-oil", "actuator-cold-oil", "actuator-unit-spread")
+
+
+def _figure(results: dict, scenario: str, estimator: str, key: str):
+    return ((results.get(scenario) or {}).get("estimators", {}).get(estimator) or {}).get(key)
+
+
+def _at_most(x, limit: float) -> bool:
+    return x is not None and x <= limit
+
+
+def _at_least(x, limit: float) -> bool:
+    return x is not None and x >= limit
+
+
 def _acceptance(results: dict) -> dict:
+    """Each target of the paper study as a named check (issue 5's three, then issue 10's); a check whose
+    scenario was not run is absent. "default" is the estimator PressureEst carries; ratios are MSE over the
+    reference predictor's."""
     out = {}
     c = results.get("paper-combined")
     if c:
@@ -106,6 +126,30 @@ def _acceptance(results: dict) -> dict:
     i = results.get("initial-error")
     if i:
         out["initial_error_converges_within_0p3_s"] = bool(i["convergence_s"] is not None and i["convergence_s"] <= 0.3)
+    d = DEFAULT_ESTIMATOR
+    if "paper-hils" in results:
+        out["paper_hils_robust_ratio_le_0p5"] = _at_most(_figure(results, "paper-hils", "est", "ratio_to_reference"), 0.5)
+    for name in ACTUATOR_MISMATCH_SCENARIOS:
+        if name in results:
+            key = name.replace("-", "_")
+            out[f"{key}_default_ratio_le_0p3"] = _at_most(_figure(results, name, d, "ratio_to_reference"), 0.3)
+            out[f"{key}_default_rms_le_0p05_bar"] = _at_most(_figure(results, name, d, "rms_bar"), 0.05)
+            out[f"{key}_default_within_0p1_ge_0p95"] = _at_least(_figure(results, name, d, "within_0p1"), 0.95)
+    if i:  # the nominal car without white torque noise
+        out["nominal_default_rms_le_0p02_bar"] = _at_most(_figure(results, "initial-error", d, "rms_bar"), 0.02)
+        out["nominal_default_within_0p1_ge_0p995"] = _at_least(_figure(results, "initial-error", d, "within_0p1"), 0.995)
+    if "paper-torque-error" in results:  # the nominal car with the +-10 N m torque-estimate noise
+        out["torque_noise_default_rms_le_0p06_bar"] = _at_most(_figure(results, "paper-torque-error", d, "rms_bar"), 0.06)
+        out["torque_noise_default_within_0p1_ge_0p90"] = _at_least(
+            _figure(results, "paper-torque-error", d, "within_0p1"), 0.90)
+    if c:
+        ratios = [_figure(results, "paper-combined", e, "ratio_to_reference") for e in SHIPPED_ESTIMATORS
+                  if e in c.get("estimators", {})]
+        out["combined_no_shipped_estimator_worse_than_reference"] = all(_at_most(r, 1.0) for r in ratios)
+        out["combined_default_rms_le_0p06_bar"] = _at_most(_figure(results, "paper-combined", d, "rms_bar"), 0.06)
+        out["combined_default_within_0p1_ge_0p90"] = _at_least(_figure(results, "paper-combined", d, "within_0p1"), 0.90)
+    if i:
+        out["convergence_from_1_bar_le_0p3_s"] = _at_most(_figure(results, "initial-error", d, "convergence_s"), 0.3)
     return out
 
 
@@ -122,8 +166,19 @@ def _print_table(results: dict, acceptance: dict) -> None:
               f"{_fmt(m['frac_within_0p1_bar'], '9.3f')} {_fmt(m['convergence_s'], '7.2f')} "
               f"{_fmt(m['slip_rms_rpm'], '9.2f')} {_fmt(m['slip_rms_rpm_cascade'], '8.2f')} "
               f"{_fmt(m['mse_kalman'], '9.5f')}")
-    print("paper (combined): observer/predictor MSE ~0.63; acceptance: " +
-          ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in acceptance.items()))
+    names = sorted({e for m in results.values() for e in m.get("estimators", {})})
+    print("every estimator: MSE ratio to the reference predictor / RMS bar / share within 0.1 bar")
+    print(f"{'scenario':<22}" + "".join(f"{n:>22}" for n in names))
+    for name, m in results.items():
+        cells = []
+        for n in names:
+            f = m.get("estimators", {}).get(n) or {}
+            cells.append(f"{_fmt(f.get('ratio_to_reference'), '.2f')} / {_fmt(f.get('rms_bar'), '.3f')} / "
+                         f"{_fmt(f.get('within_0p1'), '.2f')}")
+        print(f"{name:<22}" + "".join(f"{c:>22}" for c in cells))
+    print("paper (combined): observer/predictor MSE ~0.63; acceptance:")
+    for k, v in acceptance.items():
+        print(f"  {'yes' if v else 'NO ':<4} {k}")
 
 
 def _plot(traces: dict, path: str) -> None:
