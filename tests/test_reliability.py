@@ -140,7 +140,7 @@ def test_kill_faults_are_parsed_beside_the_wire_faults_and_refused_in_lockstep()
 
 
 @pytest.mark.parametrize("fault, message", [
-    ({"node": "gearbox", "kind": "kill", "at_s": 1}, r"faults\[0\]\.node: 'gearbox' is not one of plant, tcu"),
+    ({"node": "gearbox", "kind": "kill", "at_s": 1}, r"faults\[0\]\.node: 'gearbox' is not one of plant, tcu, server"),
     ({"node": "tcu", "kind": "kill"}, r"faults\[0\]\.at_s: missing"),
     ({"node": "tcu", "kind": "kill", "at_s": -1}, r"faults\[0\]\.at_s: expected a time >= 0 s"),
     ({"node": "tcu", "kind": "kill", "at_s": float("nan")}, r"faults\[0\]\.at_s: expected a time >= 0 s"),
@@ -219,8 +219,9 @@ def _finished(proc):
 
 
 def _error_line(stderr: str) -> str:
-    lines = [line for line in stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and "Traceback" not in stderr, stderr
+    """The one error line of a failed run (warnings, if any, are lines of their own), no traceback."""
+    lines = [line for line in stderr.splitlines() if line.strip() and not line.startswith("warning: ")]
+    assert len(lines) == 1 and "Traceback (most recent call last)" not in stderr, stderr
     return lines[0]
 
 
@@ -260,6 +261,8 @@ def test_a_killed_plant_fails_the_run_and_the_tcu_goes_fail_safe(tmp_path):
     assert summary["failure"]["reason"] == line.split("plant: ", 1)[1].split(" (summary.json")[0]
     assert summary["plant"]["ticks"] is None  # the dead plant never reported
     assert summary["e2e"]["failsafe_entries"] >= 1 and summary["timing"]["deadline_misses"] is not None
+    assert summary["faults_injected"]["plant:kill"] == 1  # an injected fault: no warning about the fail-safe
+    assert not [w for w in summary["warnings"] if "fail-safe" in w]
     # the TCU ran on after the kill (then was stopped): its inputs went INVALID, the clutch opened
     signals = recorder.read_signals_csv(str(out / "signals.csv"))
     assert summary["cycles"] == signals["t_s"].size < 600
@@ -318,7 +321,8 @@ def test_a_killed_bus_server_is_a_bus_error_both_nodes_stop_cleanly(tmp_path):
     # both nodes handled the lost link as a bus error: one line each, no traceback, their results written
     for node in ("tcu", "plant"):
         log = (out / f"{node}.log").read_text()
-        assert "Traceback" not in log and "bus link lost: WebsocketClosed" in log, log
+        assert "Traceback (most recent call last)" not in log and "bus link lost" in log, log
+        assert len(log.strip().splitlines()) == 1 and log.startswith("error: "), log
         assert json.loads((out / f"{node}.json").read_text())["failure"].startswith("bus failed after")
     assert summary["plant"]["ticks"] > 0 and summary["e2e"] is not None
     signals = recorder.read_signals_csv(str(out / "signals.csv"))

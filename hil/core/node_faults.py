@@ -1,9 +1,10 @@
 """Faults of a whole node, not of its frames: ``kill`` (the node's process dies by SIGKILL at a time).
 
-A scenario's ``faults:`` may hold, beside the wire faults of ``hil.core.faults``, entries ``{node: plant|tcu,
-kind: kill, at_s: 3.0}``: at node time ``at_s`` (the TCU's clock, from its first cycle) the bench kills that
-node's process with SIGKILL, as a crash or a power loss would. Only a real-time run (``hil run`` with two
-processes) can do that; a lockstep run refuses such a scenario (``refuse_node_faults``). The run then ends
+A scenario's ``faults:`` may hold, beside the wire faults of ``hil.core.faults``, entries ``{node:
+plant|tcu|server, kind: kill, at_s: 3.0}``: at node time ``at_s`` (the TCU's clock, from its first cycle) the
+bench kills that process with SIGKILL, as a crash or a power loss would (``server``: the bench's own
+python-can-remote server, ``--bus remote``). Only a real-time run (``hil run`` with two processes) can do
+that; a lockstep run refuses such a scenario (``refuse_node_faults``). The run then ends
 ``failed`` with the killed node named, which a scenario states with checks such as
 ``{metric: status, equals: failed}`` and ``{metric: failure.node, equals: plant}``.
 """
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 from hil.core.config_loader import ConfigError
 
 NODE_FAULT_KINDS = ("kill",)
-NODES = ("plant", "tcu")
+NODES = ("plant", "tcu", "server")
 NODE_FAULT_KEYS = ("node", "kind", "at_s")
 
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from hil.core import recorder
 from hil.core.bus import REMOTE_TOKEN_ENV, RemoteServer, bus_label
 from hil.core.config import BenchConfig, BusConfig
+from hil.core.config_loader import ConfigError
 from hil.core.node_faults import NodeFault
 from hil.core.observer_design_setup import design_all_gears, write_designs
 from hil.core.parent_watch import child_environment
@@ -94,6 +95,7 @@ class Supervisor:
     failure: Failure | None = None
     failed_at: float | None = None  # time.monotonic() of the failure
     stopping: set = field(default_factory=set)  # the nodes this parent stopped (SIGTERM): not deaths
+    killed: dict = field(default_factory=dict)  # summary.json faults_injected: {"NODE:kill": 1} per kill fault
     _t0_wall: float | None = None
 
     def run_time_s(self) -> float | None:
@@ -152,6 +154,7 @@ class Supervisor:
             if t >= fault.at_s and proc is not None and proc.poll() is None:
                 proc.kill()
                 proc.wait()
+                self.killed[f"{fault.node}:{fault.kind}"] = 1
                 self.fail(fault.node, f"process killed by SIGKILL at t={t:.2f} s (the scenario's "
                                       f"faults[{fault.index}]: kill at {fault.at_s:g} s)")
 
@@ -222,6 +225,10 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
 
     The observer is designed here, once, and handed to the TCU process as a file (no scipy in its loop).
     """
+    for fault in getattr(scenario, "node_faults", ()):
+        if fault.node == "server" and server is None:
+            raise ConfigError(f"{scenario.source}: faults[{fault.index}].node: server: this run has no bus server of "
+                              "its own to kill (--bus remote starts one)")
     os.makedirs(out_dir, exist_ok=True)
     design_path = os.path.join(out_dir, "observer_design.yaml")
     write_designs(design_path, design_all_gears(cfg, load_tcu_actuator_model(cfg)), cfg)
@@ -246,12 +253,14 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
         supervisor.stop_all()
         plant_log.close()
         tcu_log.close()
-    return merge_results(cfg, scenario, bus_cfg, duration_s, out_dir, interrupted, supervisor.failure)
+    return merge_results(cfg, scenario, bus_cfg, duration_s, out_dir, interrupted, supervisor.failure,
+                         supervisor.killed)
 
 
 def merge_results(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
-                  interrupted: bool, failure: Failure | None) -> dict:
-    """summary.json from the nodes' result files and the TCU's signals.csv, whichever of them exist."""
+                  interrupted: bool, failure: Failure | None, killed: dict | None = None) -> dict:
+    """summary.json from the nodes' result files and the TCU's signals.csv, whichever of them exist;
+    ``killed``: the kill faults carried out (``faults_injected`` counts them beside the wire's)."""
     signals_path = os.path.join(out_dir, SIGNALS_FILE)
     if not os.path.exists(signals_path):
         raise RuntimeError(f"the TCU recorded nothing ({failure.node}: {failure.reason})" if failure else
@@ -272,7 +281,8 @@ def merge_results(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: fl
         frames=recorder.frame_statistics(tcu_result.get("tx", 0) + plant_result.get("tx", 0), receive,
                                          tcu_result.get("saturated", 0) + plant_result.get("saturated", 0)),
         e2e=tcu_result.get("e2e"), diagnosis=tcu_result.get("diagnosis"),
-        faults_injected=merge_counts(tcu_result.get("faults_injected", {}), plant_result.get("faults_injected", {})),
+        faults_injected=merge_counts(tcu_result.get("faults_injected", {}), plant_result.get("faults_injected", {}),
+                                     killed or {}),
         interrupted=interrupted and failure is None, expected_cycles=expected_cycles,
         # cycles skipped after a stall are deadline misses, not a stopped TCU
         incomplete=(not interrupted) and (cycles + int(misses) < expected_cycles - 1),
