@@ -60,7 +60,7 @@ class DisturbanceKalman:
         v = pressure_bar / gain if gain != 0.0 else 0.0
         self.x = [float(slip_radps), x2_per_v * v, x3_per_v * v, 0.0]
         self._v = v
-        self._f: float | None = None
+        self._f = None
         self.pressure_bar = float(pressure_bar)
 
     def step(self, slip_radps: float, v: float, f_radps2: float) -> float:

@@ -116,9 +116,10 @@ class RobustObserver:
             n_sub = int(substeps)
         self.substeps = n_sub
         h = self.dt_s / n_sub
-        columns = [design.b_vector, [1.0, 0.0, 0.0], l_in]  # inputs (v, f, y)
+        columns: list[np.ndarray] = [np.asarray(design.b_vector, dtype=float), np.array([1.0, 0.0, 0.0]),
+                                     np.asarray(l_in, dtype=float)]  # inputs (v, f, y)
         if not block_diagonal:
-            columns.append(design.switching_direction)  # the dead zone's direction
+            columns.append(np.asarray(design.switching_direction, dtype=float))  # the dead zone's direction
         phi, g0, g1 = foh_matrices(a_in, np.column_stack(columns), h)
         g = k * (g0[:, 1] if block_diagonal else g0[:, 3])  # dead-zone correction vector: k Gamma0 [1, -K]
         c = 0.5 * float(g[0])
