@@ -18,6 +18,8 @@ def add_subparser(subparsers) -> None:
     q.add_argument("--config")
     q.add_argument("--scenario", default="paper-combined")
     q.add_argument("--draws", type=int, default=200)
+    q.add_argument("--actuator-spread", action="store_true",
+                   help="also draw the actuator unit (identified, unit_b, unit_c) and the oil temperature 20-120 degC")
     q.add_argument("--duration", type=float, default=10.0)
     q.add_argument("--seed", type=int, default=1)
     q.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")

@@ -205,15 +205,27 @@ def _plot(traces: dict, path: str) -> None:
 
 
 # -- Monte Carlo -------------------------------------------------------------------------------------
-def _draw(rng: np.random.Generator, cfg) -> dict:
+# --actuator-spread: the car's actuator is one of these units (configs/default.yaml variations; None: the
+# identified one) at an oil temperature drawn in this range (degC; the plant's reference is 80)
+ACTUATOR_UNITS = (None, "actuator_unit_b", "actuator_unit_c")
+OIL_TEMP_RANGE_DEGC = (20.0, 120.0)
+
+
+def _draw(rng: np.random.Generator, cfg, spread_rng: np.random.Generator | None = None) -> dict:
+    """One car: mechanics drawn in the design ranges from ``rng``; given ``spread_rng`` also its actuator unit
+    and oil temperature, from that generator of their own, so draw k's mechanics are the same either way."""
     oc = cfg.observer
-    return {
+    draw: dict = {
         "friction_coefficient": float(rng.uniform(*oc.friction_coefficient_range)),
         "damping_nms_per_rad": float(rng.uniform(*oc.damping_range_nms_per_rad)),
         "passengers_kg": float(rng.uniform(*oc.passenger_mass_range_kg)),
         "estimate_random_nm": float(rng.uniform(0.0, oc.torque_error_max_nm)),
         "estimate_seed": int(rng.integers(0, 2**31 - 1)),
     }
+    if spread_rng is not None:
+        draw["actuator_unit"] = ACTUATOR_UNITS[int(spread_rng.integers(0, len(ACTUATOR_UNITS)))]
+        draw["oil_temp_degC"] = float(spread_rng.uniform(*OIL_TEMP_RANGE_DEGC))
+    return draw
 
 
 def _one_draw(job):
@@ -225,7 +237,11 @@ def _one_draw(job):
                         "damping_nms_per_rad": draw["damping_nms_per_rad"]},
              "vehicle": {"passengers_kg": draw["passengers_kg"]},
              "engine": {"estimate_random_nm": draw["estimate_random_nm"], "estimate_seed": draw["estimate_seed"]}}
-    scenario = dataclasses.replace(base, duration_s=duration_s, variations=(), plant=plant)
+    variations: tuple[str, ...] = ()
+    if "oil_temp_degC" in draw:
+        plant["actuator"] = {"oil_temp_degC": draw["oil_temp_degC"]}
+        variations = (draw["actuator_unit"],) if draw["actuator_unit"] else ()
+    scenario = dataclasses.replace(base, duration_s=duration_s, variations=variations, plant=plant)
     m = estimator_metrics(run_lockstep(cfg, scenario, None).summary)
     return {**draw, **{f"rms_{key}": (m["estimators"].get(name) or {}).get("rms_bar") for name, key in STUDY_NAMES},
             "diverged": m["diverged"]}
@@ -234,18 +250,27 @@ def _one_draw(job):
 def run_montecarlo(args) -> int:
     cfg = load_bench_config(args.config)
     rng = np.random.default_rng(args.seed)
-    jobs = [(args.config, args.scenario, args.duration, _draw(rng, cfg)) for _ in range(args.draws)]
+    spread = bool(getattr(args, "actuator_spread", False))
+    spread_rng = np.random.default_rng([args.seed, 1]) if spread else None  # its own stream (see _draw)
+    jobs = [(args.config, args.scenario, args.duration, _draw(rng, cfg, spread_rng)) for _ in range(args.draws)]
     draws, _ = map_runs(_one_draw, jobs, args.jobs)
     summary = {}
     for key in ("rms_observer", "rms_luenberger", "rms_predictor", "rms_kalman"):
         x = np.asarray([d[key] for d in draws if d[key] is not None], dtype=float)
         summary[key] = ({"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)),
                          "max": float(np.max(x))} if x.size else {"p50": None, "p95": None, "max": None})
+    diverged = int(sum(d["diverged"] for d in draws))
+    p95_default = summary["rms_observer"]["p95"]
     result = {"scenario": args.scenario, "duration_s": args.duration, "draws": args.draws, "seed": args.seed,
-              "diverged": int(sum(d["diverged"] for d in draws)), "summary": summary, "runs": draws}
+              "actuator_spread": spread, "diverged": diverged, "summary": summary,
+              # issue 10's Monte Carlo targets (meant with --actuator-spread --draws 1000)
+              "acceptance": {"no_draw_diverged": diverged == 0,
+                             "p95_rms_default_le_0p1_bar": p95_default is not None and p95_default <= 0.1},
+              "runs": draws}
     os.makedirs(args.out, exist_ok=True)
     recorder.write_json(os.path.join(args.out, "montecarlo.json"), result)
-    print(f"{args.draws} draws of mu, c, passengers, torque-error bound in the design ranges "
+    print(f"{args.draws} draws of mu, c, passengers, torque-error bound in the design ranges"
+          f"{' and of the actuator unit and oil temperature' if spread else ''} "
           f"({args.scenario}, {args.duration} s each); diverged: {result['diverged']}")
     for key, s in summary.items():
         print(f"  {key:<16} p50 {_fmt(s['p50'], '.4f')}  p95 {_fmt(s['p95'], '.4f')}  max {_fmt(s['max'], '.4f')} bar")
