@@ -12,6 +12,13 @@ lost. Kinds (what the receiver's E2E check then sees):
     repeat_frame  the last frame sent is sent again (a frozen sender)     -> REPEATED (stale data)
     skip_counter  the counter is 4 ahead (CRC recomputed, it is valid)   -> WRONGSEQUENCE where it jumps:
                   at the first affected frame and at the next one sent normally (with every_n > 1: each)
+    delay         the frame is sent ``delay_ms`` later, unchanged (its  -> a late frame: NONEWDATA while it is
+                  E2E counter too); frames of the message stay in order:   late, the input timeout beyond it
+                  a frame after the window waits behind the delayed ones
+
+A delayed frame goes out at the first send of its node at or after its due time (node time): the delay is
+quantised to the sender's period (10 ms), as the receiver reads once a cycle anyway.
+(``kind: flood`` entries are a foreign sender's frames, not faults of the bench's: ``hil.core.flood``.)
 
 (``kind: kill`` entries are faults of a node's process, not of its frames: ``hil.core.node_faults``.)
 
@@ -21,17 +28,18 @@ node time (the scenario's clock): the bus reads the node time of the frame in fl
 """
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass
 
 import can
 from cantools.autosar.end_to_end import apply_profile2_crc
 
 from hil.core.config_loader import ConfigError
+from hil.core.flood import check_floods, is_flood
 from hil.core.frame_clock import FrameClock
 from hil.core.node_faults import NODE_FAULT_KINDS, is_node_fault, refuse_node_faults
 
-FAULT_KINDS = ("drop", "corrupt_crc", "wrong_dlc", "repeat_frame", "skip_counter")
+FAULT_KINDS = ("drop", "corrupt_crc", "wrong_dlc", "repeat_frame", "skip_counter", "delay")
 TIME_TOLERANCE_S = 1e-6
 SKIP_COUNTER_BY = 4  # > MaxDeltaCounter (2): a wrong sequence, not "some lost"
 
@@ -45,9 +53,10 @@ class Fault:
     from_s: float
     to_s: float
     every_n: int = 1
+    delay_ms: float = 0.0  # kind delay: how late its frames are sent (ms)
 
 
-FAULT_KEYS = ("message", "kind", "from_s", "to_s", "every_n")
+FAULT_KEYS = ("message", "kind", "from_s", "to_s", "every_n", "delay_ms")
 
 
 def faults_from_list(data, source: str) -> tuple[Fault, ...]:
@@ -59,7 +68,7 @@ def faults_from_list(data, source: str) -> tuple[Fault, ...]:
     out = []
     for i, item in enumerate(data):
         where = f"{source}: faults[{i}]"
-        if is_node_fault(item):  # kill: a node fault (hil.core.node_faults), not one of the wire's
+        if is_node_fault(item) or is_flood(item):  # kill: hil.core.node_faults; flood: hil.core.flood
             continue
         if not isinstance(item, dict):
             raise ConfigError(f"{where}: expected a mapping with message, kind, from_s, to_s")
@@ -73,7 +82,7 @@ def faults_from_list(data, source: str) -> tuple[Fault, ...]:
             raise ConfigError(f"{where}.message: expected a DBC message name, got {item['message']!r}")
         if item["kind"] not in FAULT_KINDS:
             raise ConfigError(f"{where}.kind: {item['kind']!r} is not one of "
-                              f"{', '.join(FAULT_KINDS + NODE_FAULT_KINDS)}")
+                              f"{', '.join(FAULT_KINDS + NODE_FAULT_KINDS + ('flood',))}")
         times = {}
         for key in ("from_s", "to_s"):
             value = item[key]
@@ -86,7 +95,14 @@ def faults_from_list(data, source: str) -> tuple[Fault, ...]:
         every_n = item.get("every_n", 1)
         if isinstance(every_n, bool) or not isinstance(every_n, int) or every_n < 1:
             raise ConfigError(f"{where}.every_n: expected an integer >= 1, got {every_n!r}")
-        out.append(Fault(item["message"], item["kind"], times["from_s"], times["to_s"], every_n))
+        delay_ms = item.get("delay_ms")
+        if item["kind"] == "delay":
+            if isinstance(delay_ms, bool) or not isinstance(delay_ms, (int, float)) or not 0 < delay_ms < 1e6:
+                raise ConfigError(f"{where}.delay_ms: expected a delay > 0 ms (below 1e6), got {delay_ms!r}")
+        elif delay_ms is not None:
+            raise ConfigError(f"{where}.delay_ms: only for kind delay, not {item['kind']}")
+        out.append(Fault(item["message"], item["kind"], times["from_s"], times["to_s"], every_n,
+                         float(delay_ms or 0.0)))
     return tuple(out)
 
 
@@ -106,16 +122,31 @@ class FaultInjector:
         self._codec = codec
         self._in_window: Counter = Counter()  # frames seen inside each fault's window
         self._previous: dict[str, can.Message] = {}
+        self._late: dict[str, deque] = {}  # delay: (due node time s, frame) per message, in order
         self.injected: Counter = Counter()  # "MESSAGE:kind" -> frames affected
+        self.dropped = 0  # frames a drop fault kept off the wire
 
     def apply(self, name: str, msg: can.Message, t_s: float) -> tuple[can.Message, ...]:
         faults = self._by_message.get(name)
         if not faults:
             return (msg,)
         out = self._apply(faults, name, msg, t_s)
+        late = self._late.get(name)
+        if late and out:  # frames of a message stay in order: behind the delayed ones
+            late.extend((t_s, frame) for frame in out)
+            out = ()
         if out:
             self._previous[name] = out[-1]  # what really went on the wire
         return out
+
+    def due(self, t_s: float) -> tuple[can.Message, ...]:
+        """The delayed frames whose time has come at node time ``t_s`` (s), oldest first."""
+        out = []
+        for name, late in self._late.items():
+            while late and late[0][0] <= t_s + TIME_TOLERANCE_S:
+                out.append(late.popleft()[1])
+                self._previous[name] = out[-1]
+        return tuple(out)
 
     def _apply(self, faults: list[Fault], name: str, msg: can.Message, t_s: float) -> tuple[can.Message, ...]:
         previous = self._previous.get(name)
@@ -128,6 +159,11 @@ class FaultInjector:
             if seen % fault.every_n:
                 continue
             self.injected[f"{name}:{fault.kind}"] += 1
+            if fault.kind == "delay":
+                self._late.setdefault(name, deque()).append((t_s + fault.delay_ms / 1000.0, msg))
+                return ()
+            if fault.kind == "drop":
+                self.dropped += 1
             return self._corrupt(fault.kind, name, msg, previous)
         return (msg,)
 
@@ -157,6 +193,7 @@ def check_faults(scenario, codec, node_faults_allowed: bool = False) -> None:
     """Refuse a scenario whose faults name a message the DBC lacks (``ConfigError`` naming ``faults[i]``), or
     that kills a node where the run cannot (``node_faults_allowed`` False: lockstep)."""
     FaultInjector(scenario.faults, codec, scenario.source)
+    check_floods(scenario, codec)
     if not node_faults_allowed:
         refuse_node_faults(scenario)
 
@@ -173,7 +210,6 @@ class FaultInjectingBus(can.BusABC):
         self.clock = clock
         self.injector = FaultInjector(faults, codec, source)
         self._names = {spec.frame_id: name for name, spec in codec.specs.items()}
-        self.dropped = 0
         self.channel_info = f"{bus.channel_info} (with faults)"
         super().__init__(channel=bus.channel_info)
 
@@ -181,11 +217,15 @@ class FaultInjectingBus(can.BusABC):
     def injected(self) -> Counter:
         return self.injector.injected
 
+    @property
+    def dropped(self) -> int:
+        return self.injector.dropped
+
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         name = self._names.get(msg.arbitration_id)
-        frames = (msg,) if name is None else self.injector.apply(name, msg, self.clock.node_time_s)
-        if not frames:
-            self.dropped += 1
+        t_s = self.clock.node_time_s
+        frames = self.injector.due(t_s)
+        frames += (msg,) if name is None else self.injector.apply(name, msg, t_s)
         for frame in frames:
             self.bus.send(frame, timeout)
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from hil.core.checks import checks_from_list
 from hil.core.config_loader import SCENARIO_DIR, ConfigError, build, read_yaml
 from hil.core.faults import faults_from_list
+from hil.core.flood import floods_from_list
 from hil.core.node_faults import node_faults_from_list
 
 
@@ -99,6 +100,7 @@ class Scenario:
     plant: dict = field(default_factory=dict)
     faults: tuple = ()  # hil.faults.Fault entries: CAN faults injected on the bench wire
     node_faults: tuple = ()  # hil.core.node_faults.NodeFault entries: nodes killed (real-time runs only)
+    floods: tuple = ()  # hil.core.flood.Flood entries: a foreign sender's frames on the bench's bus
     checks: tuple = ()  # hil.scenario_checks.Check entries: pass/fail criteria on summary.json
     tcu: TcuScenarioOptions = TcuScenarioOptions()
     source: str = "<defaults>"
@@ -133,10 +135,11 @@ def scenario_from_mapping(data: dict, source: str) -> Scenario:
     fault_list = data.pop("faults", None)
     faults = faults_from_list(fault_list, source)
     node_faults = node_faults_from_list(fault_list, source)
+    floods = floods_from_list(fault_list, source)
     checks = checks_from_list(data.pop("checks", None), source)
     scenario = build(Scenario, data, source)
     return Scenario(**{**scenario.__dict__, **profiles, "plant": plant, "variations": tuple(variations),
-                       "faults": faults, "node_faults": node_faults, "checks": checks, "source": source})
+                       "faults": faults, "node_faults": node_faults, "floods": floods, "checks": checks, "source": source})
 
 
 def load_scenario(name_or_path: str) -> Scenario:

@@ -17,6 +17,7 @@ from hil.core import recorder
 from hil.core.bus import open_bus
 from hil.core.config import BenchConfig, BusConfig
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
+from hil.core.flood import FloodSender
 from hil.core.frame_clock import FrameClock
 from hil.core.plant_assembly import build_plant_node
 from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink, SignalStore
@@ -61,6 +62,9 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
     if bench_listener is not None:
         tcu_bus = recorder.LoggedBus(tcu_bus, bench_listener)
     tcu_bus = with_faults(tcu_bus, scenario, codec, tcu_clock)
+    # a flood is a third client on the channel: it sees the cycle's bench frames, fills what is left of the slot
+    flood = FloodSender(open_bus(bus_cfg, lockstep=True), scenario.floods, codec.bitrate(), cfg.tcu.cycle_s) \
+        if scenario.floods else None
     try:
         clock = SimClock(0.0)
         node_params = cfg.plant_node if plant_bench_frame is None else dataclasses.replace(
@@ -81,6 +85,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
                 t = timing.due_s
                 tcu.cycle(t, late=timing.missed_before > 0)
                 plant_node.tick(t)
+                if flood is not None:
+                    flood.slot(t)
                 clock.advance(period)
         except KeyboardInterrupt:  # keep what was computed: write the run directory, then report
             interrupted = True
@@ -90,6 +96,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
             can_log.stop()
         plant_bus.shutdown()
         tcu_bus.shutdown()
+        if flood is not None:
+            flood.shutdown()
     # the figures are the file's when there is one, as hil report's
     signals = sink.signals() if isinstance(sink, SignalStore) else recorder.read_signals_csv(sink.path)
     task_timing = {"period_us": period_statistics_us(scheduler.periods_us),
@@ -102,7 +110,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
                                                       [tcu.receiver.stats, plant_node.receiver.stats],
                                                       tcu.saturated_signals + plant_node.saturated_signals),
                      e2e=tcu.e2e_summary(), diagnosis=tcu.monitor.summary() if tcu.monitor is not None else None,
-                     faults_injected=injected_faults(plant_bus, tcu_bus), interrupted=interrupted,
+                     faults_injected={**injected_faults(plant_bus, tcu_bus),
+                                      **(flood.counts() if flood is not None else {})}, interrupted=interrupted,
                      expected_cycles=n_cycles, plant=PlantFacts(ticks=int(round(plant_node.plant.t_s / period))))
     summary = build_summary(facts, signals)
     if run_dir:
