@@ -9,6 +9,11 @@ Bench frames (``publish_bench_frame``): ``BENCH_PressureTrue`` carries the true 
 are scored against) and ``BENCH_PressureSensor`` the pressure as the rig's transducer gives it
 (``plant_sim.pressure_sensor``, ``pressure_sensor.publish``); the TCU receives neither for its control or
 estimation. The transducer's lag follows the true pressure at every plant step; it never changes the plant.
+
+``PT_EngineTorque`` carries ``SolenoidCurrent`` (A): the coil current as a real TCU's driver stage measures it,
+the read-back of what the actuator really gets (the TCU checks its command against it). With the averaged
+coil (``pwm_ripple`` off) the coil state is already the PWM-period mean; with the switching coil the node
+averages the current over the last PWM carrier period, as a driver stage's current sense does.
 """
 from __future__ import annotations
 
@@ -40,6 +45,28 @@ class PlantNodeParams:
     pressure_sensor: PressureSensorParams = PressureSensorParams()
 
 
+class CoilCurrentSense:
+    """The driver stage's coil current measurement (A): the mean over the last PWM carrier period.
+
+    ``sample(i_A)`` after every plant step (switching coil only); ``current_A(i_A)`` the reading, given the
+    coil's present current (the averaged coil's state is that mean already).
+    """
+
+    def __init__(self, switching: bool, carrier_hz: float, step_s: float):
+        self.switching = switching
+        n = max(1, int(round(1.0 / (carrier_hz * step_s))))
+        self._window = [0.0] * n
+        self._k = 0
+
+    def sample(self, i_a: float) -> None:
+        window = self._window
+        window[self._k] = i_a
+        self._k = (self._k + 1) % len(window)
+
+    def current_A(self, i_a: float) -> float:
+        return sum(self._window) / len(self._window) if self.switching else i_a
+
+
 def frames_carry_node_time(t_s: float) -> float:
     """The default stamp: a frame's timestamp is the node time it is sent at (s)."""
     return t_s
@@ -65,6 +92,8 @@ class PlantNode:
         sensor = params.pressure_sensor
         self.sensor = (PressureSensor(sensor, plant.params.step_s, plant.pressure_bar)
                        if params.publish_bench_frame and sensor.publish else None)
+        actuator = plant.params.actuator
+        self.coil_sense = CoilCurrentSense(actuator.pwm_ripple, actuator.pwm_carrier_hz, plant.params.step_s)
         self.last_command_s = -math.inf
         self.tx_frames = 0  # frames handed to the bus
         self.engine_torque_estimate_nm = 0.0
@@ -95,7 +124,16 @@ class PlantNode:
     def _advance(self, dt_s: float) -> None:
         """Integrate ``dt_s`` (s); the transducer's lag, if it has one, follows every plant step."""
         plant, sensor = self.plant, self.sensor
-        if sensor is None:
+        coil = self.coil_sense
+        if coil.switching:  # the driver stage's current sense sees every plant step
+            for _ in range(int(round(dt_s / plant.params.step_s))):  # as Plant.advance steps
+                plant.step()
+                coil.sample(float(plant.actuator.x[0]))
+                if sensor is not None and sensor.has_lag:
+                    sensor.track(plant.pressure_bar)
+            if sensor is not None and not sensor.has_lag:
+                sensor.track(plant.pressure_bar)
+        elif sensor is None:
             plant.advance(dt_s)
         elif sensor.has_lag:
             for _ in range(int(round(dt_s / plant.params.step_s))):  # as Plant.advance steps
@@ -133,7 +171,8 @@ class PlantNode:
             "TurbineSpeed": max(out.turbine_speed_radps, 0.0) * RADPS_TO_RPM}, t_s)
         self._send(self.torque_sender, {
             "EngineTorqueEst": self.engine_torque_estimate_nm, "ThrottlePos": plant.inputs.throttle_pct,
-            "Gear": plant.inputs.gear, "VehicleSpeed": max(out.vehicle_speed_mps, 0.0) * 3.6}, t_s)
+            "Gear": plant.inputs.gear, "VehicleSpeed": max(out.vehicle_speed_mps, 0.0) * 3.6,
+            "SolenoidCurrent": self.coil_sense.current_A(float(plant.actuator.x[0]))}, t_s)
         if self.params.publish_bench_frame:
             self._send(self.truth_sender, {
                 "PressureTrue": out.pressure_bar,

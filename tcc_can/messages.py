@@ -6,7 +6,8 @@ A test checks that every name here is a message of the DBC and every DBC message
 from __future__ import annotations
 
 SPEEDS = "PT_Speeds"  # plant -> TCU: slip, engine and turbine speed
-ENGINE_TORQUE = "PT_EngineTorque"  # plant -> TCU: the engine ECU's torque estimate, throttle, gear, speed
+ENGINE_TORQUE = "PT_EngineTorque"  # plant -> TCU: the engine ECU's torque estimate, throttle, gear, speed;
+# the solenoid current read-back (SolenoidCurrent: what the driver stage measures, as a real TCU has it)
 TCC_COMMAND = "TCU_TccCommand"  # TCU -> plant: duty, mode, target slip
 OBSERVER = "TCU_Observer"  # TCU -> bench: the estimates
 PRESSURE_TRUE = "BENCH_PressureTrue"  # plant -> bench: the true pressure (for scoring; never for control)

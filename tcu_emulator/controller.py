@@ -2,7 +2,8 @@
 
 The controller outputs a desired clutch pressure (bar); the actuator model's inverse static map turns
 it into PWM duty (%). Slip in rpm, positive when the engine drives. Anti-windup by clamping the
-integrator when the duty saturates.
+integrator when the duty saturates, and by holding it while the command is not applied (``hold_integrator``:
+the TCU's command-loss plausibility, ``tcu_emulator.command_plausibility``).
 """
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ class SlipControllerParams:
 
 
 class SlipController:
-    """``step(target_slip_rpm, slip_rpm, feedforward_bar, dt_s) -> pressure demand (bar)``."""
+    """``step(target_slip_rpm, slip_rpm, feedforward_bar, dt_s, hold_integrator=False) -> pressure demand (bar)``."""
 
     def __init__(self, p: SlipControllerParams):
         self.p = p
@@ -33,14 +34,17 @@ class SlipController:
     def reset(self, integral_bar: float = 0.0) -> None:
         self.integral_bar = integral_bar
 
-    def step(self, target_slip_rpm: float, slip_rpm: float, feedforward_bar: float, dt_s: float) -> float:
+    def step(self, target_slip_rpm: float, slip_rpm: float, feedforward_bar: float, dt_s: float,
+             hold_integrator: bool = False) -> float:
+        """``hold_integrator``: the actuator does not get the command (the slip does not answer it): the
+        integrator keeps its value instead of winding up."""
         p = self.p
         # more slip than wanted -> more pressure
         error = slip_rpm - target_slip_rpm
         ff = feedforward_bar if p.feedforward else 0.0
         candidate = self.integral_bar + p.ki_bar_per_rpm_s * error * dt_s
         demand = ff + p.kp_bar_per_rpm * error + candidate
-        if p.pressure_min_bar < demand < p.pressure_max_bar:
+        if not hold_integrator and p.pressure_min_bar < demand < p.pressure_max_bar:
             self.integral_bar = candidate  # integrate only while not saturated (anti-windup)
         demand = ff + p.kp_bar_per_rpm * error + self.integral_bar
         return min(max(demand, p.pressure_min_bar), p.pressure_max_bar)

@@ -18,6 +18,7 @@ import can
 from tcc_can import messages
 from tcc_can.e2e import STATES, VALID, E2EStateMachine, E2ESupervisionParams
 from tcc_can.enums import ObserverStatus, TccMode
+from tcu_emulator.command_plausibility import CommandPlausibility, CommandPlausibilityParams
 from tcu_emulator.diagnosis import STATE_CODES as DIAG_STATE_CODES
 from tcu_emulator.plausibility import InputPlausibility, InputPlausibilityLimits
 from tcu_emulator.signal_columns import LUENBERGER, PUBLISHED, ROBUST, column_names, log_only_estimators
@@ -43,6 +44,8 @@ class TcuParams:
     duty_max_pct: float = field(default=100.0, metadata={"min": 0.0, "max": 100.0})
     e2e: E2ESupervisionParams = E2ESupervisionParams()
     plausibility: InputPlausibilityLimits = InputPlausibilityLimits()  # what a car can have (E2E-valid inputs)
+    # the solenoid current read-back against the commanded duty: a lost command holds the slip integrator
+    command_plausibility: CommandPlausibilityParams = CommandPlausibilityParams()
 
 
 class InverseStaticMap:
@@ -94,6 +97,7 @@ class CanInputs:
     throttle_pct: float = 0.0
     gear: int = 0
     vehicle_speed_kph: float = 0.0
+    solenoid_current_A: float = 0.0  # the driver stage's coil current read-back
     speeds_age_cycles: int = 10**6
     torque_age_cycles: int = 10**6
 
@@ -167,6 +171,7 @@ class TcuNode:
         self.e2e_state_cycles = {name: dict.fromkeys(STATES, 0) for name in SUPERVISED_MESSAGES}
         self.failsafe_entries = 0
         self._was_valid = False
+        self.command_check = CommandPlausibility(params.command_plausibility, params.cycle_s)
         self.command_sender = codec.sender(MSG_TCC_COMMAND)
         self.observer_sender = codec.sender(MSG_OBSERVER)
         self.bench_pressure_bar = math.nan  # log only
@@ -194,7 +199,7 @@ class TcuNode:
         often the TCU fell back to its fail-safe (clutch open) from an active mode."""
         out = {name: {"cycles_by_state": dict(self.e2e_state_cycles[name]), "transitions": m.transitions,
                       "state": m.state} for name, m in self.e2e.items()}
-        return {"messages": out, "failsafe_entries": self.failsafe_entries}
+        return {"messages": out, "failsafe_entries": self.failsafe_entries, **self.command_check.summary()}
 
     # -- CAN in ---------------------------------------------------------------------------------
     def _drain_bus(self) -> None:
@@ -217,6 +222,7 @@ class TcuNode:
                 inputs.throttle_pct = values["ThrottlePos"]
                 inputs.gear = int(values["Gear"])
                 inputs.vehicle_speed_kph = values["VehicleSpeed"]
+                inputs.solenoid_current_A = values["SolenoidCurrent"]
                 inputs.torque_age_cycles = 0
             else:  # MSG_PRESSURE_TRUE: bench sensor, for the log only
                 self.bench_pressure_bar = values["PressureTrue"]
@@ -249,6 +255,7 @@ class TcuNode:
         if self._was_valid and not valid:  # this TCU's inputs went bad: it falls back to its fail-safe
             self.failsafe_entries += 1
         self._was_valid = valid
+        command_lost = self.command_check.check(inputs.solenoid_current_A)
         target = self.target_slip_rpm(t_s)
         w_e = inputs.engine_speed_rpm * RADPS_PER_RPM
         w_t = inputs.turbine_speed_rpm * RADPS_PER_RPM
@@ -271,7 +278,7 @@ class TcuNode:
             # converter's natural slip damping (more slip -> more impeller torque) and destabilise the loop
             ff = self.drivetrain.feedforward_pressure_bar(w_t + target * RADPS_PER_RPM, w_t,
                                                           inputs.engine_torque_est_nm, speed_mps, inputs.gear)
-            demand = self.controller.step(target, inputs.slip_rpm, ff, p.cycle_s)
+            demand = self.controller.step(target, inputs.slip_rpm, ff, p.cycle_s, hold_integrator=command_lost)
             setpoint = demand
             if self.pressure_loop is not None and self.estimating:
                 # estimate of the previous cycle: this cycle's needs this cycle's duty
@@ -283,6 +290,7 @@ class TcuNode:
         if applied is not None:
             duty, self.mode = applied
         self.duty_pct = duty
+        self.command_check.commanded(duty)
 
         # estimators see only CAN inputs and the TCU's own duty; their design follows the CAN gear
         estimators, estimates = self.estimators, self.estimates_bar
@@ -333,5 +341,6 @@ class TcuNode:
                           E2E_STATE_CODES[self.e2e[MSG_SPEEDS].state],
                           E2E_STATE_CODES[self.e2e[MSG_ENGINE_TORQUE].state],
                           monitor.ratio if monitor is not None else math.nan,
-                          DIAG_STATE_CODES[monitor.state] if monitor is not None else -1))
+                          DIAG_STATE_CODES[monitor.state] if monitor is not None else -1,
+                          inputs.solenoid_current_A, int(command_lost)))
         self.k += 1

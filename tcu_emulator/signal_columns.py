@@ -67,6 +67,8 @@ TAIL = (
     Column("e2e_torque_state", "-", "E2E state of PT_EngineTorque: 0 NODATA, 1 INIT, 2 VALID, 3 INVALID"),
     Column("diag_ratio", "-", "actuator monitor: |w| over its bound; empty without a monitor"),
     Column("diag_state", "-", "actuator monitor: 0 PASSED, 1 PENDING, 2 CONFIRMED; -1 without a monitor"),
+    Column("solenoid_current_A", "A", "coil current read-back from PT_EngineTorque (SolenoidCurrent)"),
+    Column("command_loss", "0/1", "the read-back far below what the commands lead to: command not applied"),
 )
 
 

@@ -88,24 +88,34 @@ def test_slip_after_each_fail_safe_is_the_readmes(faults_run):
     assert max(settled_after_s) == pytest.approx(0.32, abs=0.005)
 
 
-def test_lost_commands_wind_the_integrator_up(faults_run):
-    """TCU_TccCommand lost 8.5-8.8 s: the plant opens the clutch, the TCU (inputs VALID) does not see it; the
-    slip undershoots to 61 rpm and is still 5 rpm below target 1 s after the commands return."""
-    signals = faults_run["signals"]
+def test_lost_commands_are_seen_on_the_solenoid_current_and_hold_the_integrator(faults_run):
+    """TCU_TccCommand lost 8.5-8.8 s: the plant's timeout opens the clutch at 8.6 s with the TCU's inputs VALID;
+    the solenoid current read-back (PT_EngineTorque SolenoidCurrent) falls to 0 A, so the TCU sees its command
+    lost 8.63-8.81 s (19 cycles) and holds its integrator: the slip dips only to 70 rpm (61 rpm with the
+    integrator winding up) and is within 5 rpm of 80 rpm for good 0.19 s after the commands return (1.10 s);
+    1 s after them 0.8 rpm below target (5 rpm)."""
+    signals, summary = faults_run["signals"], faults_run["summary"]
     t, slip = signals["t_s"], signals["slip_rpm"]
     lost, back = COMMANDS_LOST_S
     during = (t >= lost) & (t < back)
     assert (signals["mode"][during] == TccMode.SLIP_CONTROL).all()
     assert (signals["e2e_speeds_state"][during] == VALID).all() and (signals["e2e_torque_state"][during] == VALID).all()
-    assert slip[t >= lost].min() == pytest.approx(61, abs=0.5)
-    assert TARGET_RPM - slip[_index(t, back + 1.0)] == pytest.approx(5, abs=0.5)
+    seen = np.flatnonzero(signals["command_loss"] == 1)
+    assert (t[seen[0]], t[seen[-1]], len(seen)) == pytest.approx((8.63, 8.81, 19), abs=1e-6)
+    assert np.all(np.diff(seen) == 1)  # one loss, nowhere else in the run
+    assert (summary["e2e"]["command_loss_cycles"], summary["e2e"]["command_loss_entries"]) == (19, 1)
+    assert signals["solenoid_current_A"][seen].max() == 0.0
+    assert slip[t >= lost].min() == pytest.approx(70, abs=0.5)
+    last_out = np.flatnonzero((t >= back - 1e-6) & (np.abs(slip - TARGET_RPM) > 5.0))[-1]
+    assert t[last_out + 1] - back == pytest.approx(0.19, abs=0.005)
+    assert TARGET_RPM - slip[_index(t, back + 1.0)] == pytest.approx(0.8, abs=0.05)  # was 5 rpm below
 
 
 def test_the_actuator_monitor_stays_below_its_bound(faults_run):
-    """README "On-board diagnosis": during the command loss the ratio |w|/bound rose only to 0.89, no alarm."""
+    """README "On-board diagnosis": during the command loss the ratio |w|/bound rose only to 0.86, no alarm."""
     diagnosis = faults_run["summary"]["diagnosis"]
     assert diagnosis["state"] == "PASSED" and diagnosis["first_pending_s"] is None
-    assert diagnosis["max_ratio"] == pytest.approx(0.89, abs=0.005)
+    assert diagnosis["max_ratio"] == pytest.approx(0.86, abs=0.005)
     signals = faults_run["signals"]
     t = signals["t_s"]
     assert t[np.argmax(signals["diag_ratio"])] == pytest.approx(8.86, abs=1e-6)  # as the clutch recloses

@@ -39,7 +39,9 @@ def _speeds(engine, turbine, slip=None):
 
 
 def _torque(torque=100.0, gear=3, throttle=35.0, speed=60.0):
-    return {"EngineTorqueEst": torque, "Gear": gear, "ThrottlePos": throttle, "VehicleSpeed": speed}
+    # SolenoidCurrent: the coil current read-back the frame also carries (a decoded frame has every signal)
+    return {"EngineTorqueEst": torque, "Gear": gear, "ThrottlePos": throttle, "VehicleSpeed": speed,
+            "SolenoidCurrent": 0.5}
 
 
 @pytest.mark.parametrize("values, problem", [
