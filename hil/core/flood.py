@@ -183,12 +183,12 @@ class FloodSender:
 
 class FloodThread:
     """A :class:`FloodSender` in real time: a thread calls ``slot`` every ``slot_s`` of wall time (no catch-up
-    after a stall: a late slot is one slot) with the node time ``time.time() - t0_wall_s()``; ``t0_wall_s``
-    returns None until the TCU's cycle 0 is known (nothing is sent before)."""
+    after a stall: a late slot is one slot) at the node time ``node_time_s()`` (s; None until the TCU's cycle
+    0 is known: nothing is sent before, the frames received then are no slot's of the run)."""
 
-    def __init__(self, sender: FloodSender, t0_wall_s):
+    def __init__(self, sender: FloodSender, node_time_s):
         self.sender = sender
-        self._t0_wall_s = t0_wall_s
+        self._node_time_s = node_time_s
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="flood", daemon=True)
         self.error: str | None = None
@@ -201,11 +201,11 @@ class FloodThread:
         next_due = time.monotonic()
         try:
             while not self._stop.is_set():
-                t0 = self._t0_wall_s()
-                if t0 is not None:
-                    self.sender.slot(time.time() - t0)
+                t_s = self._node_time_s()
+                if t_s is None:
+                    self.sender.drain_bench_bits()
                 else:
-                    self.sender.drain_bench_bits()  # the frames before cycle 0 are no slot's of the run
+                    self.sender.slot(t_s)
                 next_due = max(next_due + period, time.monotonic())
                 self._stop.wait(max(0.0, next_due - time.monotonic()))
         except (can.CanError, OSError) as exc:  # the bus went away: the nodes report that themselves

@@ -20,9 +20,10 @@ import time
 from dataclasses import dataclass, field
 
 from hil.core import recorder
-from hil.core.bus import REMOTE_TOKEN_ENV, RemoteServer, bus_label
+from hil.core.bus import REMOTE_TOKEN_ENV, RemoteServer, bus_label, open_bus
 from hil.core.config import BenchConfig, BusConfig
 from hil.core.config_loader import ConfigError
+from hil.core.flood import FloodSender, FloodThread
 from hil.core.node_faults import NodeFault
 from hil.core.observer_design_setup import design_all_gears, write_designs
 from hil.core.parent_watch import child_environment
@@ -243,18 +244,26 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
     plant = subprocess.Popen(node_command("plant", bus_args, config_path, scenario_arg, duration_s + 30.0,
                                           out_dir), stdout=plant_log, stderr=subprocess.STDOUT, env=env)
     supervisor = Supervisor(out_dir, plant, server, tuple(getattr(scenario, "node_faults", ())))
+    flood = None
     try:
         supervisor.wait_plant_ready()
+        if scenario.floods:  # the foreign sender: a third client on the bus, in this process, paced to the bitrate
+            flood = FloodThread(FloodSender(open_bus(bus_cfg), scenario.floods, bus_cfg.bitrate, cfg.tcu.cycle_s),
+                                supervisor.run_time_s)
+            flood.start()
         supervisor.tcu = subprocess.Popen(
             node_command("tcu", bus_args, config_path, scenario_arg, duration_s, out_dir)
             + ["--observer-design", design_path], stdout=tcu_log, stderr=subprocess.STDOUT, env=env)
         interrupted = supervisor.watch_tcu(duration_s + 120.0)
     finally:
+        if flood is not None:
+            flood.stop()
+            flood.sender.shutdown()
         supervisor.stop_all()
         plant_log.close()
         tcu_log.close()
-    return merge_results(cfg, scenario, bus_cfg, duration_s, out_dir, interrupted, supervisor.failure,
-                         supervisor.killed)
+    injected = {**supervisor.killed, **(flood.sender.counts() if flood is not None else {})}
+    return merge_results(cfg, scenario, bus_cfg, duration_s, out_dir, interrupted, supervisor.failure, injected)
 
 
 def merge_results(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
