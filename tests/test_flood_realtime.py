@@ -1,6 +1,7 @@
 """A flood over ``hil run --bus remote`` (two processes and the parent's flood sender on python-can-remote):
-the bench's frames keep flowing through it and no backlog of stale frames outlives it. Asserts counts in the
-TCU's can.blf (received frames before each of its command frames) and summary.json, never wall time."""
+the bench's frames keep flowing through it and no backlog of stale frames outlives it; a delay beyond the
+E2E window opens the clutch once. Asserts counts in the TCU's can.blf (received frames before each of its
+command frames) and summary.json, never wall time."""
 import json
 import os
 import subprocess
@@ -63,3 +64,20 @@ def test_a_short_flood_over_remote_leaves_no_backlog(tmp_path):
     assert abs(sum(c[2] for c in after) - len(after)) <= 3
     # no stale backlog: the flood's frames stop reaching the TCU within one cycle of the window's last one
     assert sum(c[1] for c in during) > 0 and sum(c[1] for c in after) == 0
+
+
+@pytest.mark.two_process
+def test_a_delay_beyond_the_e2e_window_in_real_time(tmp_path):
+    pytest.importorskip("can_remote")
+    scenario = tmp_path / "delay.yaml"
+    scenario.write_text("name: delay-rt\nduration_s: 3\ntarget_slip_rpm: 80\ninitial_slip_rpm: 80\nfaults:\n"
+                        "  - {message: PT_Speeds, kind: delay, from_s: 1.5, to_s: 2.0, delay_ms: 80}\n")
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "hil.cli", "run", "--bus", "remote", "--scenario", str(scenario),
+                           "--out", str(out)], cwd=PROJECT, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["faults_injected"] == {"PT_Speeds:delay": 50}  # 0.5 s of a 10 ms message
+    assert summary["frames"]["rejected"] == 0 and summary["frames"]["lost"] == 0  # late, not altered or lost
+    assert summary["e2e"]["failsafe_entries"] == 1  # 8 cycles without a new frame: beyond the window's 4
+    assert summary["warnings"] == []
