@@ -6,6 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from hil.core.checks import bench_checks
 from hil.core.config import load_bench_config
 from hil.core.config_loader import ConfigError
 from hil.core.faults import check_faults, faults_from_list
@@ -144,3 +145,14 @@ def test_a_delay_the_e2e_window_tolerates_changes_nothing():
     assert summary["faults_injected"] == {"PT_Speeds:delay": 100}
     assert summary["e2e"]["failsafe_entries"] == 0
     assert summary["frames"]["rejected"] == 0 and summary["frames"]["lost"] == 0
+
+
+def test_the_bench_checks_expect_a_scenarios_own_flood(flood_run):
+    scenario = dataclasses.replace(load_scenario("slip-steps"), floods=floods_from_list(
+        [{"kind": "flood", "from_s": 1.0, "to_s": 2.0, "rate_hz": 100_000}], "test"))
+    checks = dict(bench_checks(flood_run.summary, scenario))
+    assert "no frame of another sender" not in checks
+    assert all(why is None for why in checks.values()), checks
+    # the same frames in a scenario without the flood are another sender's
+    plain = dict(bench_checks(flood_run.summary, load_scenario("slip-steps")))
+    assert plain["no frame of another sender"].startswith("6200 frames on the bus that are not the bench's")

@@ -128,7 +128,7 @@ def bench_checks(summary: dict, scenario) -> list[tuple[str, str | None]]:
     finite = all(x is None or math.isfinite(x) for x in (pe.get("rms"), pe.get("predictor", {}).get("rms")))
     out.append(("estimates finite", None if finite else "pressure estimate not finite"))
     frames = summary["frames"]
-    if not scenario.faults:
+    if not scenario.faults and not scenario.floods:
         rejected = frames["rejected"]
         out.append(("no frame rejected", None if not rejected else
                     f"{rejected} frames rejected without injected faults ({frames['rejected_by_reason']})"))
@@ -138,7 +138,7 @@ def bench_checks(summary: dict, scenario) -> list[tuple[str, str | None]]:
     implausible = (frames.get("rejected_by_reason") or {}).get(REJECT_PLAUSIBILITY, 0)
     out.append(("no implausible frame", None if not implausible else
                 f"{implausible} frames rejected as implausible (no injected fault makes one)"))
-    if not any(fault.kind in FOREIGN_FRAME_FAULT_KINDS for fault in scenario.faults):
+    if not scenario.floods and not any(fault.kind in FOREIGN_FRAME_FAULT_KINDS for fault in scenario.faults):
         ignored = frames.get("ignored_by_reason") or {}
         out.append(("no frame of another sender", None if not sum(ignored.values()) else
                     f"{sum(ignored.values())} frames on the bus that are not the bench's ({ignored})"))
