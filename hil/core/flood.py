@@ -137,7 +137,7 @@ class FloodSender:
         self._next_id = [0] * len(floods)
         self.injected: Counter = Counter()
         self.not_sent = 0  # frames the floods asked for that did not fit in their slot (dropped)
-        self.bench_bits_last_slot = 0
+        self.bench_bits_last_slot = 0.0  # bits the frames received in the last slot took
 
     def drain_bench_bits(self) -> int:
         """The worst-case bits of the frames received since the last call (the bench's, and any other's)."""
