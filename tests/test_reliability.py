@@ -348,3 +348,36 @@ def test_a_killed_hil_run_leaves_no_process_of_the_run(tmp_path):
     # the nodes stopped as on SIGTERM: they wrote their results
     assert json.loads((out / "tcu.json").read_text())["cycles"] >= 50
     assert (out / "plant.json").exists()
+
+
+class _Exited:
+    """A child process that has exited with ``returncode`` (what Supervisor.look polls)."""
+
+    def __init__(self, returncode):
+        self.returncode = returncode
+
+    def poll(self):
+        return self.returncode
+
+
+def test_a_node_that_stops_cleanly_fails_the_run_only_after_the_interrupt_grace(tmp_path, monkeypatch):
+    """A Ctrl-C reaches the whole process group: the plant may exit 0 before the parent sees its own SIGINT.
+    The parent waits CLEAN_EXIT_GRACE_S for it; a clean stop that no interrupt explains is then a failure,
+    reported at the time it was first seen. A death by a signal fails at once."""
+    from hil.engines import two_process
+
+    now = [100.0]
+    monkeypatch.setattr(two_process.time, "monotonic", lambda: now[0])
+    supervisor = two_process.Supervisor(str(tmp_path), plant=_Exited(0))
+    supervisor.look()
+    assert supervisor.failure is None  # within the grace: an interrupt of this run may be on its way
+    now[0] += two_process.CLEAN_EXIT_GRACE_S - 0.01
+    supervisor.look()
+    assert supervisor.failure is None
+    now[0] += 0.02
+    supervisor.look()
+    assert supervisor.failure is not None and supervisor.failure.node == "plant"
+    assert "exited with code 0 before the TCU's first cycle" in supervisor.failure.reason
+    killed = two_process.Supervisor(str(tmp_path), plant=_Exited(-signal.SIGKILL))
+    killed.look()
+    assert killed.failure is not None and "SIGKILL" in killed.failure.reason

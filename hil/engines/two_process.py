@@ -36,6 +36,10 @@ from hil.engines.realtime_tcu import TCU_RESULT_FILE, TCU_STARTED_FILE
 AFTER_FAILURE_S = 1.0  # survivors run on this long after a death: their records show the reaction
 POLL_S = 0.02  # how often the parent looks at its children (a failure's time is known to about this)
 PLANT_START_TIMEOUT_S = 60.0
+# a node that stopped cleanly (exit 0) while the run went on: a Ctrl-C in the terminal reaches the whole process
+# group, this parent too, and a node may exit before this process sees its own SIGINT; wait this long for it
+# before calling the stop a failure (measured: a race that made a Ctrl-C'd run report "plant exited with code 0")
+CLEAN_EXIT_GRACE_S = 1.0
 STOP_TIMEOUT_S = 30.0  # a node stopped with SIGTERM writes its files within this, else it is killed
 NO_TIMING = {"period_us": {"p50": None, "p99": None, "max": None}, "deadline_misses": None, "clock": None}
 
@@ -98,6 +102,7 @@ class Supervisor:
     stopping: set = field(default_factory=set)  # the nodes this parent stopped (SIGTERM): not deaths
     killed: dict = field(default_factory=dict)  # summary.json faults_injected: {"NODE:kill": 1} per kill fault
     _t0_wall: float | None = None
+    _clean_exits: dict = field(default_factory=dict)  # node -> (time.monotonic(), run time text) of its exit 0
 
     def run_time_s(self) -> float | None:
         """Seconds since the TCU's first cycle (its t = 0 s), or None before it."""
@@ -133,6 +138,10 @@ class Supervisor:
             if code is None or name in self.stopping or (name == "tcu" and code == 0):
                 continue  # running, stopped by us, or a TCU that finished its run
             at = self.at()
+            if code == 0:  # stopped cleanly by itself: a failure only if no interrupt of this run follows
+                first_seen, at = self._clean_exits.setdefault(name, (time.monotonic(), at))
+                if time.monotonic() - first_seen < CLEAN_EXIT_GRACE_S:
+                    continue
             server = self.server.process if self.server is not None else None
             if name != "server" and code > 0 and server is not None and server.poll() is None:
                 try:  # a node that lost its link a moment before the dying server is reaped: blame the server
