@@ -53,6 +53,10 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # --help, or argparse's one-line usage error (exit 2)
         return int(exc.code or 0)
     previous = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)  # a killed run stops like Ctrl-C
+    # Ctrl-C raises KeyboardInterrupt even where SIGINT came in ignored (a shell's background job does that):
+    # the nodes handle SIGINT themselves, so the parent of a real-time run must too, or it would take their
+    # clean stop on a Ctrl-C for a failure (measured: "tcu: stopped after 82 of 6000 cycles")
+    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         return args.func(args)
     except KeyboardInterrupt:
@@ -71,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, previous)
+            signal.signal(signal.SIGINT, previous_int)
 
 
 def _sigterm_as_interrupt(signum, frame):

@@ -381,3 +381,21 @@ def test_a_node_that_stops_cleanly_fails_the_run_only_after_the_interrupt_grace(
     killed = two_process.Supervisor(str(tmp_path), plant=_Exited(-signal.SIGKILL))
     killed.look()
     assert killed.failure is not None and "SIGKILL" in killed.failure.reason
+
+
+def test_ctrl_c_interrupts_hil_even_when_sigint_came_in_ignored(tmp_path):
+    """A shell's background job starts with SIGINT ignored; `hil` installs its own handler (as its nodes do),
+    so a Ctrl-C still stops a run the documented way: lockstep exit 130 with the run directory written."""
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", "--lockstep", "--duration", "600", "--out",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    give_up = time.monotonic() + 120  # start-up on a loaded machine, not a timing check
+    while not (out / "can.blf").exists():
+        assert proc.poll() is None and time.monotonic() < give_up
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["status"] == "interrupted"
