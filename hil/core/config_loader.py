@@ -30,6 +30,13 @@ class ConfigError(ValueError):
     """A bad configuration value; the message is one line naming file and key."""
 
 
+def checked_time_s(value, where: str) -> float:
+    """A scenario time (s): a finite number >= 0 (not a bool); else ``ConfigError`` naming ``where``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise ConfigError(f"{where}: expected a time >= 0 s, got {value!r}")
+    return float(value)
+
+
 def _type_name(tp) -> str:
     return getattr(tp, "__name__", str(tp))
 

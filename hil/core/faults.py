@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import can
 from cantools.autosar.end_to_end import apply_profile2_crc
 
-from hil.core.config_loader import ConfigError
+from hil.core.config_loader import ConfigError, checked_time_s
 from hil.core.flood import check_floods, is_flood
 from hil.core.frame_clock import FrameClock
 from hil.core.node_faults import NODE_FAULT_KINDS, is_node_fault, refuse_node_faults
@@ -83,13 +83,7 @@ def faults_from_list(data, source: str) -> tuple[Fault, ...]:
         if item["kind"] not in FAULT_KINDS:
             raise ConfigError(f"{where}.kind: {item['kind']!r} is not one of "
                               f"{', '.join(FAULT_KINDS + NODE_FAULT_KINDS + ('flood',))}")
-        times = {}
-        for key in ("from_s", "to_s"):
-            value = item[key]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0 \
-                    or value == float("inf"):
-                raise ConfigError(f"{where}.{key}: expected a time >= 0 s, got {value!r}")
-            times[key] = float(value)
+        times = {key: checked_time_s(item[key], f"{where}.{key}") for key in ("from_s", "to_s")}
         if times["to_s"] <= times["from_s"]:
             raise ConfigError(f"{where}.to_s: must be after from_s ({times['from_s']:g} s)")
         every_n = item.get("every_n", 1)

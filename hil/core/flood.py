@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import can
 
-from hil.core.config_loader import ConfigError
+from hil.core.config_loader import ConfigError, checked_time_s
 
 FLOOD_KIND = "flood"
 FLOOD_KEYS = ("kind", "from_s", "to_s", "rate_hz", "ids", "dlc", "payload")
@@ -88,8 +88,8 @@ def floods_from_list(data, source: str) -> tuple[Flood, ...]:
         for key in ("from_s", "to_s", "rate_hz"):
             if key not in item:
                 raise ConfigError(f"{where}.{key}: missing")
-        from_s = _number(item["from_s"], f"{where}.from_s", 0.0)
-        to_s = _number(item["to_s"], f"{where}.to_s", 0.0)
+        from_s = checked_time_s(item["from_s"], f"{where}.from_s")
+        to_s = checked_time_s(item["to_s"], f"{where}.to_s")
         if to_s <= from_s:
             raise ConfigError(f"{where}.to_s: must be after from_s ({from_s:g} s)")
         rate_hz = _number(item["rate_hz"], f"{where}.rate_hz", 0.0, strict=True)

@@ -10,10 +10,9 @@ that; a lockstep run refuses such a scenario (``refuse_node_faults``). The run t
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from hil.core.config_loader import ConfigError
+from hil.core.config_loader import ConfigError, checked_time_s
 
 NODE_FAULT_KINDS = ("kill",)
 NODES = ("plant", "tcu", "server")
@@ -54,10 +53,7 @@ def node_faults_from_list(data, source: str) -> tuple[NodeFault, ...]:
                 raise ConfigError(f"{where}.{key}: missing")
         if item["node"] not in NODES:
             raise ConfigError(f"{where}.node: {item['node']!r} is not one of {', '.join(NODES)}")
-        at_s = item["at_s"]
-        if isinstance(at_s, bool) or not isinstance(at_s, (int, float)) or not math.isfinite(at_s) or at_s < 0:
-            raise ConfigError(f"{where}.at_s: expected a time >= 0 s, got {at_s!r}")
-        out.append(NodeFault(item["node"], item["kind"], float(at_s), i))
+        out.append(NodeFault(item["node"], item["kind"], checked_time_s(item["at_s"], f"{where}.at_s"), i))
     return tuple(out)
 
 
