@@ -8,8 +8,9 @@ schedule jumps to the next future slot (no burst of catch-up cycles).
 from __future__ import annotations
 
 import time
-from collections import deque
 from dataclasses import dataclass
+
+from tcu_emulator.duration_histogram import DurationHistogramUs
 
 
 class RealClock:
@@ -55,10 +56,11 @@ class PeriodicScheduler:
     """Absolute-deadline periodic scheduler.
 
     ``wait_next()`` sleeps until the next due slot and returns its ``CycleTiming``. Start-to-start
-    periods (µs) of the last ``keep_periods`` cycles (default: one hour at 100 Hz) are kept for p50/p99/max.
+    periods (µs) of every cycle are counted in a fixed-size histogram (p50/p99 to 1 µs, exact max), so
+    the memory stays flat however long the run.
     """
 
-    def __init__(self, period_s: float, clock, t0_s: float | None = None, keep_periods: int = 360_000):
+    def __init__(self, period_s: float, clock, t0_s: float | None = None):
         if period_s <= 0:
             raise ValueError(f"scheduler period must be > 0 s, got {period_s}")
         self.period_s = period_s
@@ -66,7 +68,7 @@ class PeriodicScheduler:
         self._due_s = clock.now() if t0_s is None else t0_s
         self.index = 0
         self.deadline_misses = 0
-        self.periods_us: deque[float] = deque(maxlen=keep_periods)
+        self.period_histogram = DurationHistogramUs()
         self._last_start_s: float | None = None
 
     def wait_next(self) -> CycleTiming:
@@ -82,7 +84,7 @@ class PeriodicScheduler:
             self.index += missed
         timing = CycleTiming(self.index, self._due_s, start_s, missed)
         if self._last_start_s is not None:
-            self.periods_us.append((start_s - self._last_start_s) * 1e6)
+            self.period_histogram.add((start_s - self._last_start_s) * 1e6)
         self._last_start_s = start_s
         self._due_s += self.period_s
         self.index += 1
@@ -90,13 +92,13 @@ class PeriodicScheduler:
 
 
 def period_statistics_us(periods_us) -> dict[str, float]:
-    """p50 / p99 / max of start-to-start periods in µs (zeros if fewer than two cycles ran)."""
-    if not periods_us:
-        return {"p50": 0.0, "p99": 0.0, "max": 0.0}
-    ordered = sorted(periods_us)
-    n = len(ordered)
+    """p50 / p99 / max of start-to-start periods in µs (zeros if fewer than two cycles ran).
 
-    def quantile(q: float) -> float:
-        return ordered[min(n - 1, int(round(q * (n - 1))))]
-
-    return {"p50": round(quantile(0.5), 1), "p99": round(quantile(0.99), 1), "max": round(ordered[-1], 1)}
+    ``periods_us`` is a ``DurationHistogramUs`` or any iterable of periods: one definition for every engine.
+    """
+    if isinstance(periods_us, DurationHistogramUs):
+        return periods_us.statistics()
+    histogram = DurationHistogramUs()
+    for period_us in periods_us:
+        histogram.add(period_us)
+    return histogram.statistics()

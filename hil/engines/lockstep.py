@@ -100,7 +100,7 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
             flood.shutdown()
     # the figures are the file's when there is one, as hil report's
     signals = sink.signals() if isinstance(sink, SignalStore) else recorder.read_signals_csv(sink.path)
-    task_timing = {"period_us": period_statistics_us(scheduler.periods_us),
+    task_timing = {"period_us": period_statistics_us(scheduler.period_histogram),
                    "deadline_misses": scheduler.deadline_misses, "clock": "simulated"}
     duration_s = round(tcu.k * period, 6) if interrupted else scenario.duration_s
     facts = RunFacts(scenario=scenario.name, mode="lockstep", bus=f"virtual:{channel}", duration_s=duration_s,

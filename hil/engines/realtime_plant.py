@@ -79,7 +79,7 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
               "receive": {"accepted": node.receiver.stats.accepted, "lost": node.receiver.stats.lost,
                           "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason),
                           "ignored_by_reason": dict(node.receiver.stats.ignored_by_reason)},
-              "timing": {"period_us": period_statistics_us(scheduler.periods_us),
+              "timing": {"period_us": period_statistics_us(scheduler.period_histogram),
                          "deadline_misses": scheduler.deadline_misses}}
     if out_dir:
         os.makedirs(out_dir, exist_ok=True)

@@ -78,7 +78,7 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
               "receive": {"accepted": stats.accepted, "lost": stats.lost,
                           "rejected_by_reason": dict(stats.rejected_by_reason),
                           "ignored_by_reason": dict(stats.ignored_by_reason)},
-              "timing": {"period_us": period_statistics_us(scheduler.periods_us),
+              "timing": {"period_us": period_statistics_us(scheduler.period_histogram),
                          "deadline_misses": scheduler.deadline_misses, "clock": "monotonic"},
               # the figures of what signals.csv holds (hil run's summary.json recomputes the same from it)
               "errors": error_summary(recorder.read_signals_csv(sink.path)),

@@ -1,0 +1,52 @@
+"""Fixed-size histogram of durations in µs: p50 / p99 / max of any number of samples in constant memory.
+
+A real-time run of hours keeps its period (and compute-time) statistics here instead of a list of samples,
+so the nodes' memory stays flat however long they run. Samples are counted in 1 µs bins from 0 to
+``range_us``; the quantiles are nearest-rank on those bins (resolution 1 µs), the maximum is exact. A sample
+beyond the range is counted in the top bin: a quantile that falls there reports the exact maximum
+(an upper bound). A
+negative duration (a recorded clock that stepped back) counts as 0 µs.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class DurationHistogramUs:
+    """Counts of durations (µs, >= 0) in 1 µs bins; ``statistics()`` gives p50 / p99 / max."""
+
+    def __init__(self, range_us: int = 250_000):
+        if range_us < 1:
+            raise ValueError(f"histogram range must be >= 1 µs, got {range_us}")
+        self._counts = np.zeros(range_us + 1, dtype=np.int64)  # the top bin holds everything beyond range_us
+        self.count = 0
+        self.max_us = 0.0
+
+    def add(self, duration_us: float) -> None:
+        """Count one duration (µs); a non-finite value is a caller's bug (ValueError)."""
+        if not math.isfinite(duration_us):
+            raise ValueError(f"duration must be finite, got {duration_us} µs")
+        top = len(self._counts) - 1
+        self._counts[min(top, max(0, int(round(duration_us))))] += 1
+        self.count += 1
+        if duration_us > self.max_us:
+            self.max_us = duration_us
+
+    def quantile_us(self, q: float) -> float:
+        """Nearest-rank quantile (rank ``round(q * (n - 1))`` of the sorted samples), to 1 µs."""
+        if self.count == 0:
+            return 0.0
+        rank = min(self.count - 1, int(round(q * (self.count - 1))))
+        index = int(np.searchsorted(np.cumsum(self._counts), rank + 1))
+        if index >= len(self._counts) - 1:  # in the overflow bin: the exact maximum is the honest figure
+            return self.max_us
+        return min(float(index), self.max_us)
+
+    def statistics(self) -> dict[str, float]:
+        """``{"p50", "p99", "max"}`` in µs (zeros when empty)."""
+        if self.count == 0:
+            return {"p50": 0.0, "p99": 0.0, "max": 0.0}
+        return {"p50": round(self.quantile_us(0.5), 1), "p99": round(self.quantile_us(0.99), 1),
+                "max": round(self.max_us, 1)}
