@@ -15,7 +15,8 @@ Per run, ``batch.json`` holds its key figures (the estimators' MSE and within-0.
 estimation window of ``hil.core.metrics``, the same as the run's summary.json; every estimator's figures
 under ``estimators``; slip error, frames, E2E fail-safe entries, diagnosis) and the scenario's ``checks:`` results;
 ``batch.csv`` is the same as one row per run, for a spreadsheet or pandas. Runs are deterministic
-(lockstep), so a batch gives the same numbers on every machine and with any ``--jobs``. Exit 1 if any
+(lockstep), so a batch gives the same numbers on every machine, with any ``--jobs`` and on a dask cluster
+(``--scheduler tcp://HOST:PORT``, ``hil.engines.pool``). Exit 1 if any
 run fails a check, 2 on a bad plan (all of it is checked before the first run).
 """
 from __future__ import annotations
@@ -140,7 +141,7 @@ def run_batch_cmd(args) -> int:
         _prepare(args.config, args.plan, job)
     keep = os.path.join(args.out, "runs") if plan["keep_runs"] else None
     work = [(args.config, args.plan, job, keep and os.path.join(keep, job["run"])) for job in plan["jobs"]]
-    results, workers = map_runs(run_job, work, args.jobs)
+    results, workers = map_runs(run_job, work, args.jobs, scheduler=args.scheduler)
     os.makedirs(args.out, exist_ok=True)
     recorder.write_json(os.path.join(args.out, "batch.json"),
                         {"plan": plan["name"], "plan_file": os.path.abspath(args.plan), "runs": results})
@@ -167,5 +168,7 @@ def add_subparser(subparsers) -> None:
     p.add_argument("plan", help="plan YAML: scenarios and optional variations / configs axes")
     p.add_argument("--out", required=True)
     p.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on this dask.distributed scheduler's workers (extra [dask]) instead of --jobs here")
     p.add_argument("--config", help="bench config the plan's overrides apply to")
     p.set_defaults(func=run_batch_cmd)

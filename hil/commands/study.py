@@ -23,6 +23,8 @@ def add_subparser(subparsers) -> None:
     q.add_argument("--duration", type=float, default=10.0)
     q.add_argument("--seed", type=int, default=1)
     q.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")
+    q.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the draws on this dask.distributed scheduler's workers (extra [dask]) instead of --jobs here")
     q.set_defaults(func=run_montecarlo)
     q = sub.add_parser("tradeoff", help="observer design sweep (p11 scale x eps) -> tradeoff.json")
     q.add_argument("--out", required=True)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib.util
 
 DISTRIBUTION = "tcc-hil"
-EXTRA_BY_MODULE = {"matplotlib": "plot", "can_remote": "remote", "asammdf": "mf4"}
+EXTRA_BY_MODULE = {"matplotlib": "plot", "can_remote": "remote", "asammdf": "mf4", "distributed": "dask"}
 
 
 class MissingExtraError(RuntimeError):

@@ -253,7 +253,7 @@ def run_montecarlo(args) -> int:
     spread = bool(getattr(args, "actuator_spread", False))
     spread_rng = np.random.default_rng([args.seed, 1]) if spread else None  # its own stream (see _draw)
     jobs = [(args.config, args.scenario, args.duration, _draw(rng, cfg, spread_rng)) for _ in range(args.draws)]
-    draws, _ = map_runs(_one_draw, jobs, args.jobs)
+    draws, _ = map_runs(_one_draw, jobs, args.jobs, scheduler=getattr(args, "scheduler", None))
     summary = {}
     for key in ("rms_observer", "rms_luenberger", "rms_predictor", "rms_kalman"):
         x = np.asarray([d[key] for d in draws if d[key] is not None], dtype=float)
