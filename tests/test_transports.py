@@ -18,7 +18,7 @@ import pytest
 
 from hil.core.bus import RemoteServer, free_loopback_port, socketcan_available
 from hil.core.recorder import read_signals_csv
-from hil.core.summary import SUMMARY_KEYS, pressure_error_summary
+from hil.core.summary import CHECKS_KEY, SUMMARY_KEYS, pressure_error_summary
 from hil.core.tcu_config import BusConfig
 from tcc_can.codec import DEFAULT_DBC_PATH
 
@@ -56,8 +56,12 @@ def test_two_processes_over_python_can_remote(tmp_path):
     _every_slot_accounted_for(summary, 4.0)
     assert summary["frames"]["rejected"] == 0
     # one summary builder: the lockstep run's keys; the figures are those of its signals.csv
-    assert list(summary) == list(SUMMARY_KEYS) and summary["plant"]["ticks"] > 0
+    assert [k for k in summary if k != CHECKS_KEY] == list(SUMMARY_KEYS) and summary["plant"]["ticks"] > 0
+    assert [c["passed"] for c in summary[CHECKS_KEY]] == [True, True]  # slip-steps' two checks, recorded by hil run
     assert summary["pressure_error_bar"] == pressure_error_summary(read_signals_csv(str(out / "signals.csv")))
+    # a real-time directory gets its report like any other (report.html self-contained, the run's numbers)
+    assert _hil("report", str(out)).returncode == 0
+    assert f"TCU cycles: {summary['cycles']}" in (out / "report.html").read_text()
     # the TCU process received the plant's frames: its log decodes with the DBC
     db = cantools.database.load_file(DEFAULT_DBC_PATH)
     frames = list(can.BLFReader(str(out / "can.blf")))

@@ -17,4 +17,4 @@ if [ -z "$bus" ]; then
   echo "make hil: no vcan0: $reason; falling back to python-can-remote on 127.0.0.1 (a free port, printed below)"
   bus=remote
 fi
-exec "$BIN/hil" run --bus "$bus" --scenario "$SCENARIO" --duration "$DURATION" --out "$OUT"
+exec "$BIN/hil" run --bus "$bus" --scenario "$SCENARIO" --duration "$DURATION" --out "$OUT" --report

@@ -23,10 +23,13 @@ from hil.commands.common import (
     print_summary,
     removed_if_refused,
 )
+from hil.core import recorder
 from hil.core.bus import RemoteServer, bus_label, check_remote_server, interface_exists, socketcan_available
 from hil.core.checks import evaluate
 from hil.core.config import load_bench_config
-from hil.core.summary import STATUS_FAILED
+from hil.core.report_files import write_report
+from hil.core.run_report import SUMMARY_FILE
+from hil.core.summary import CHECKS_KEY, STATUS_FAILED
 from hil.engines.lockstep import run_lockstep
 from hil.engines.two_process import run_two_processes
 
@@ -77,6 +80,13 @@ def _run(args, cfg, scenario, out: str) -> int:
         failed = [message for _, message in outcomes if message]
         print(f"scenario checks: {len(outcomes) - len(failed)} of {len(outcomes)} passed"
               + (f"; {'; '.join(failed)}" if failed else ""))
+        # the verdicts belong to the run's record (hil report shows them); summary.json gains "checks"
+        summary[CHECKS_KEY] = [{"check": name, "passed": message is None, "message": message}
+                             for name, message in outcomes]
+        if os.path.isfile(os.path.join(out, SUMMARY_FILE)):
+            recorder.write_json(os.path.join(out, SUMMARY_FILE), summary)
+    if args.report and os.path.isdir(out):
+        print(f"report: {', '.join(write_report(out))} in {out}/")
     failure = summary.get("failure")
     if summary.get("status") == STATUS_FAILED and failure:
         print(f"error: run failed: {failure['node']}: {failure['reason']} (summary.json and what the "
@@ -88,6 +98,8 @@ def _run(args, cfg, scenario, out: str) -> int:
 def add_subparser(sub) -> None:
     p = sub.add_parser("run", help="run plant and TCU (two processes, or --lockstep in one)")
     p.add_argument("--lockstep", action="store_true", help="one process, simulated clock, virtual buses")
+    p.add_argument("--report", action="store_true", help="write report.md, report.html and report.png into the "
+                                                         "run directory at the end (as 'hil report OUT')")
     add_common(p)
     add_bus_options(p)
     p.set_defaults(func=cmd_run)

@@ -27,8 +27,8 @@ Until this module, the pressure error was computed four times with four windows:
 - ``studies.paper.estimator_metrics`` (``study.json``, the README's tables, ``hil batch``, Monte Carlo,
   trade-off): this module's window (MSE, share within 0.1 bar, max over the window; convergence from the
   estimation start over the scored samples): predictor RMS 0.085 bar in paper-combined;
-- ``commands.report.estimator_table`` (``report.md``): MSE and share over this window, but RMS and max over
-  all scored samples, like the summary;
+- ``run_report.estimator_table`` (``report.md``, ``report.html``): MSE and share over this window, but RMS
+  and max over all scored samples, like the summary;
 - ``studies.diagnosis`` (``diagnosis.json`` → ``predictor_rms_bar``): samples with a finite true pressure
   from t = 1 s of the run, valid inputs or not.
 The paper study's window is the one kept, as the README's headline figures and ``study.json`` use it.

@@ -31,6 +31,8 @@ SUMMARY_KEYS = ("scenario", "mode", "bus", "duration_s", "cycles", "pressure_err
                 "frames", "interrupted", "e2e", "diagnosis", "faults_injected", "plant", "expected_cycles",
                 "incomplete", "replay", "status", "failure", "warnings")
 STATUS_OK, STATUS_FAILED, STATUS_INTERRUPTED = "ok", "failed", "interrupted"
+# added after SUMMARY_KEYS by ``hil run`` when the scenario has checks: [{check, passed, message}] (hil report shows it)
+CHECKS_KEY = "checks"
 
 
 def merge_counts(*counts: dict) -> dict:
