@@ -102,8 +102,9 @@ def error_summary(signals: dict[str, np.ndarray]) -> dict:
 # -- the summary ---------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class PlantFacts:
-    """The plant node's part: ``ticks`` (10 ms node periods it ran), ``timing`` (its own scheduler, real
-    time only). None where the run has no plant of its own (replay) or no separate clock (lockstep)."""
+    """The plant node's part: ``ticks`` (10 ms node periods it ran), ``timing``: in real time its own scheduler's
+    (``period_us``, ``deadline_misses``, ``compute_us``, ``period_deviation_us``), in lockstep ``compute_us`` only
+    (the plant's wall-clock time per 10 ms cycle). None where the run has no plant of its own (replay)."""
 
     ticks: int | None = None
     timing: dict | None = None
@@ -129,7 +130,9 @@ class RunFacts:
     mode: str  # lockstep | realtime | replay
     bus: str
     duration_s: float
-    timing: dict  # the TCU task: period_us{p50, p99, max}, deadline_misses, clock
+    # the TCU task: period_us{p50, p99, max}, deadline_misses, clock; compute_us{p50, p99, max} (its execution time
+    # per cycle, start to end of its work, wall clock in lockstep too); real time: period_deviation_us{...}
+    timing: dict
     frames: dict  # recorder.frame_statistics(...)
     e2e: dict | None = None  # TcuNode.e2e_summary()
     diagnosis: dict | None = None  # the actuator monitor's summary (None: no monitor)

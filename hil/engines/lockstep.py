@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import time
 import uuid
 
 import can
@@ -16,6 +17,7 @@ import numpy as np
 from hil.core import recorder
 from hil.core.bus import open_bus
 from hil.core.config import BenchConfig, BusConfig
+from hil.core.cycle_telemetry import CycleTelemetry
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
 from hil.core.flood import FloodSender
 from hil.core.frame_clock import FrameClock
@@ -76,6 +78,7 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
         if abs(cfg.plant_node.period_s - period) > 1e-12:
             raise ValueError("lockstep needs plant_node.period_s == tcu.cycle_s")
         scheduler = PeriodicScheduler(period, clock, t0_s=0.0)
+        tcu_compute, plant_compute = CycleTelemetry(period), CycleTelemetry(period)
         n_cycles = int(round(scenario.duration_s / period))
         plant_node.publish(0.0)
         interrupted = False
@@ -83,8 +86,12 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
             for _ in range(n_cycles):
                 timing = scheduler.wait_next()
                 t = timing.due_s
+                start_s = time.perf_counter()  # compute time per cycle, wall clock (timing.compute_us)
                 tcu.cycle(t, late=timing.missed_before > 0)
+                tcu_done_s = time.perf_counter()
                 plant_node.tick(t)
+                tcu_compute.worked(start_s, tcu_done_s)
+                plant_compute.worked(tcu_done_s, time.perf_counter())
                 if flood is not None:
                     flood.slot(t)
                 clock.advance(period)
@@ -101,7 +108,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
     # the figures are the file's when there is one, as hil report's
     signals = sink.signals() if isinstance(sink, SignalStore) else recorder.read_signals_csv(sink.path)
     task_timing = {"period_us": period_statistics_us(scheduler.period_histogram),
-                   "deadline_misses": scheduler.deadline_misses, "clock": "simulated"}
+                   "deadline_misses": scheduler.deadline_misses, "clock": "simulated",
+                   "compute_us": tcu_compute.compute_us()}  # wall-clock µs: not deterministic, unlike the rest
     duration_s = round(tcu.k * period, 6) if interrupted else scenario.duration_s
     facts = RunFacts(scenario=scenario.name, mode="lockstep", bus=f"virtual:{channel}", duration_s=duration_s,
                      timing=task_timing,
@@ -112,7 +120,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
                      e2e=tcu.e2e_summary(), diagnosis=tcu.monitor.summary() if tcu.monitor is not None else None,
                      faults_injected={**injected_faults(plant_bus, tcu_bus),
                                       **(flood.counts() if flood is not None else {})}, interrupted=interrupted,
-                     expected_cycles=n_cycles, plant=PlantFacts(ticks=int(round(plant_node.plant.t_s / period))))
+                     expected_cycles=n_cycles, plant=PlantFacts(ticks=int(round(plant_node.plant.t_s / period)),
+                                                       timing={"compute_us": plant_compute.compute_us()}))
     summary = build_summary(facts, signals)
     if run_dir:
         recorder.write_json(os.path.join(run_dir, "summary.json"), summary)

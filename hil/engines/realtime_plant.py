@@ -9,6 +9,7 @@ import can
 from hil.core import recorder
 from hil.core.bus import open_bus
 from hil.core.config import BenchConfig, BusConfig
+from hil.core.cycle_telemetry import CycleTelemetry
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
 from hil.core.frame_clock import FrameClock
 from hil.core.parent_watch import die_with_parent
@@ -28,6 +29,8 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     With ``wait_for_tcu`` the simulation holds its initial state (still publishing) until the first TCC
     command arrives, so a TCU started a moment later meets the scenario's initial condition. A bus error stops
     it cleanly (plant.json written), then raises one line; started by ``hil run``, it stops when that dies.
+    ``timing.compute_us``: each integrating cycle's execution time (its start to the end of its ticks, CAN in
+    and out included), ``timing.period_deviation_us``: |period - period_s| of every cycle ({p50, p99, max}, µs).
     """
     die_with_parent()
     codec = Codec.from_dbc()
@@ -45,6 +48,7 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     clock = RealClock()
     period = cfg.plant_node.period_s
     scheduler = PeriodicScheduler(period, clock)
+    telemetry = CycleTelemetry(period)  # compute time per cycle that integrates, |period deviation| of every cycle
     t0 = clock.now()
     started = not wait_for_tcu
     sim_t = 0.0
@@ -54,6 +58,7 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     try:
         while clock.now() - t0 < duration_s and not stop.requested:
             timing = scheduler.wait_next()
+            telemetry.started(timing.start_s)
             if not started:
                 node.receive_commands(sim_t)
                 started = node.last_command_s > -1.0
@@ -65,6 +70,7 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
                 node.tick(sim_t, publish=k == timing.missed_before)
                 sim_t += period
                 ticks += 1
+            telemetry.worked(timing.start_s, clock.now())
     except (can.CanError, OSError) as exc:  # the bus went away: report it after writing the results
         failure = f"bus failed after {ticks} ticks: {exc}"
     finally:
@@ -80,7 +86,8 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
                           "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason),
                           "ignored_by_reason": dict(node.receiver.stats.ignored_by_reason)},
               "timing": {"period_us": period_statistics_us(scheduler.period_histogram),
-                         "deadline_misses": scheduler.deadline_misses}}
+                         "deadline_misses": scheduler.deadline_misses, "compute_us": telemetry.compute_us(),
+                         "period_deviation_us": telemetry.period_deviation_us()}}
     if out_dir:
         os.makedirs(out_dir, exist_ok=True)
         recorder.write_json(os.path.join(out_dir, PLANT_RESULT_FILE), result)

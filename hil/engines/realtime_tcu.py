@@ -9,6 +9,7 @@ import can
 
 from hil.core import recorder
 from hil.core.bus import open_bus
+from hil.core.cycle_telemetry import CycleTelemetry
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
 from hil.core.frame_clock import FrameClock
 from hil.core.parent_watch import die_with_parent
@@ -27,6 +28,10 @@ TCU_STARTED_FILE = "tcu.started"  # {"wall_clock_s": time of cycle 0}: where t =
 def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
                      observer_design_file: str | None = None) -> dict:
     """``hil tcu``: the 100 Hz task in real time for ``duration_s``; writes signals.csv, can.blf, tcu.json.
+
+    ``timing``: the scheduler's ``period_us`` and ``deadline_misses``, and ``compute_us`` (each cycle's execution
+    time, from its start to the end of its work: CAN in, the TCU, CAN out, the logs) and ``period_deviation_us``
+    (|period - cycle_s|), all {p50, p99, max} in µs (``hil.core.cycle_telemetry``).
 
     Both logs reach the disk at least once a second, so a killed TCU keeps all but its last second; a bus
     error (e.g. the python-can-remote server gone) stops the task cleanly with the files written, then
@@ -49,6 +54,7 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
     clock = RealClock()
     period = cfg.tcu.cycle_s
     scheduler = PeriodicScheduler(period, clock)
+    telemetry = CycleTelemetry(period)  # compute time per cycle (TET) and |period deviation|
     n_cycles = int(round(duration_s / period))
     t0 = None
     failure = None
@@ -56,10 +62,12 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
     try:
         while scheduler.index < n_cycles and not stop.requested:
             timing = scheduler.wait_next()
+            telemetry.started(timing.start_s)
             if t0 is None:
                 t0 = timing.due_s
                 recorder.write_json(os.path.join(out_dir, TCU_STARTED_FILE), {"wall_clock_s": time.time()})
             node.cycle(timing.due_s - t0, late=timing.missed_before > 0)
+            telemetry.worked(timing.start_s, clock.now())
     except (can.CanError, OSError) as exc:  # the bus went away: keep what was recorded, then report
         failure = f"bus failed after {node.k} cycles: {exc}"
     finally:
@@ -79,7 +87,8 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
                           "rejected_by_reason": dict(stats.rejected_by_reason),
                           "ignored_by_reason": dict(stats.ignored_by_reason)},
               "timing": {"period_us": period_statistics_us(scheduler.period_histogram),
-                         "deadline_misses": scheduler.deadline_misses, "clock": "monotonic"},
+                         "deadline_misses": scheduler.deadline_misses, "clock": "monotonic",
+                         "compute_us": telemetry.compute_us(), "period_deviation_us": telemetry.period_deviation_us()},
               # the figures of what signals.csv holds (hil run's summary.json recomputes the same from it)
               "errors": error_summary(recorder.read_signals_csv(sink.path)),
               "failure": failure}

@@ -41,7 +41,9 @@ PLANT_START_TIMEOUT_S = 60.0
 # before calling the stop a failure (measured: a race that made a Ctrl-C'd run report "plant exited with code 0")
 CLEAN_EXIT_GRACE_S = 1.0
 STOP_TIMEOUT_S = 30.0  # a node stopped with SIGTERM writes its files within this, else it is killed
-NO_TIMING = {"period_us": {"p50": None, "p99": None, "max": None}, "deadline_misses": None, "clock": None}
+NO_STATISTICS = {"p50": None, "p99": None, "max": None}
+NO_TIMING = {"period_us": NO_STATISTICS, "deadline_misses": None, "clock": None, "compute_us": NO_STATISTICS,
+             "period_deviation_us": NO_STATISTICS}
 
 
 def node_command(role: str, bus_args: list[str], config_path: str | None, scenario_arg: str, duration_s: float,
