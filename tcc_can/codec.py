@@ -1,9 +1,12 @@
-"""CAN codec: the DBC is the single truth; encode/decode through cantools, protect with AUTOSAR E2E.
+"""CAN codec: the DBC is the single truth; frames encoded and decoded by layouts compiled from it, with AUTOSAR E2E.
 
+cantools parses the DBC; each message's layout is compiled from it once (``tcc_can.frame_layout``: encoding
+byte-identical to cantools', decoding identical; a message the compiler does not take is coded by cantools).
 A frame is protected by AUTOSAR E2E profile 2 when its DBC message has the ``E2EDataIdBase`` attribute
 (our own DBC attribute; DBC has no standard place for AUTOSAR data IDs). The profile-2 layout is fixed:
 byte 0 is the CRC, the low nibble of byte 1 the alive counter (0..15). The DataIDList of 16 entries is
-``(E2EDataIdBase + counter) & 0xFF``. The CRC itself is computed by ``cantools.autosar`` (not ours).
+``(E2EDataIdBase + counter) & 0xFF``. The CRC itself is computed by the ``autosar-e2e`` package (import name
+``e2e``, C; not ours), which gives cantools.autosar's CRC (``tests/test_codec_oracle.py``) ~20x cheaper.
 
 Receive-side checks here are the per-frame ones (DLC, CRC, counter repeat / jump); the E2E
 supervision state machine over many frames is a separate concern and builds on ``FrameReceiver``.
@@ -17,9 +20,10 @@ from typing import Any
 
 import can
 import cantools
-from cantools.autosar.end_to_end import apply_profile2_crc, check_profile2_crc
+from e2e.p02 import e2e_p02_check, e2e_p02_protect
 
 from . import e2e
+from .frame_layout import FrameLayout, compile_layout
 
 # The repository's dbc/ is installed as the data package ``tcc_can.dbc`` (pyproject.toml: package-dir).
 DEFAULT_DBC_PATH = str(importlib.resources.files("tcc_can.dbc") / "tcc_hil.dbc")  # installed as files (pip)
@@ -70,7 +74,8 @@ def _e2e_data_ids(message) -> tuple[int, ...] | None:
 
 @dataclass
 class FrameSpec:
-    """One DBC message prepared once: its cantools message, E2E data IDs and signal names."""
+    """One DBC message prepared once: its cantools message, E2E data IDs, signal names and compiled layout
+    (None: cantools codes it, ``frame_layout.compile_layout``)."""
 
     # a cantools.database.can.Message; Any because its annotations (bytes only, limits optional) are
     # narrower than what it takes at run time, and the per-frame path should not convert for the checker
@@ -78,6 +83,24 @@ class FrameSpec:
     data_ids: tuple[int, ...] | None
     crc_signal: str | None
     counter_signal: str | None
+    layout: FrameLayout | None = None
+    # the 16 data IDs as profile 2's DataIDList (``autosar-e2e``'s argument), or None
+    data_id_list: bytes | None = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.data_id_list = None if self.data_ids is None else bytes(self.data_ids)
+
+    def encode(self, values: dict[str, float]) -> bytes:
+        """Payload of ``values`` (every signal present), as cantools' ``encode(scaling=True, strict=False)``."""
+        if self.layout is not None:
+            return self.layout.encode(values)
+        return self.message.encode(values, scaling=True, strict=False)
+
+    def decode(self, data: bytes | bytearray) -> dict:
+        """Physical values of a payload of the message's length, as cantools' ``decode(decode_choices=False)``."""
+        if self.layout is not None:
+            return self.layout.decode(data)
+        return self.message.decode(data, decode_choices=False, scaling=True)
 
     @property
     def name(self) -> str:
@@ -104,7 +127,7 @@ def _prepare(message) -> FrameSpec:
         if crc_signal is None or counter_signal is None:
             raise ValueError(f"DBC message {message.name}: E2E profile 2 needs a CRC signal at bits 0-7 "
                              "and a counter at bits 8-11")
-    return FrameSpec(message, data_ids, crc_signal, counter_signal)
+    return FrameSpec(message, data_ids, crc_signal, counter_signal, compile_layout(message))
 
 
 class FrameSender:
@@ -114,7 +137,8 @@ class FrameSender:
         self.spec = spec
         self.counter = 0
         self._values: dict[str, float] = {s.name: 0 for s in spec.message.signals}
-        self._encode = spec.message.encode
+        self._encode = spec.layout.encode if spec.layout is not None else spec.encode
+        self._data_id_list = spec.data_id_list
         self._frame_id = spec.frame_id
         # physical range of each signal, looked up once: values outside are clamped (and counted)
         self._limits = {s.name: (s.minimum, s.maximum) for s in spec.message.signals
@@ -139,15 +163,15 @@ class FrameSender:
                 value = lo if value < lo else hi
                 self.saturated += 1
             merged[name] = value
-        if spec.data_ids is None:
-            payload = self._encode(merged, scaling=True, strict=False)
+        if self._data_id_list is None:
+            payload: bytes | bytearray = self._encode(merged)
         else:
             counter = self.counter
             assert spec.counter_signal is not None and spec.crc_signal is not None  # set with data_ids
             merged[spec.counter_signal] = counter
             merged[spec.crc_signal] = 0
-            raw = self._encode(merged, scaling=True, strict=False)
-            payload = apply_profile2_crc(raw, spec.data_ids[counter])
+            payload = bytearray(self._encode(merged))
+            e2e_p02_protect(payload, self._data_id_list, length=0, increment_counter=False)  # CRC into byte 0
             self.counter = (counter + 1) % COUNTER_MODULO
         return can.Message(arbitration_id=self._frame_id, data=payload, is_extended_id=False,
                            timestamp=timestamp_s)
@@ -247,9 +271,10 @@ class FrameReceiver:
         if len(data) != spec.message.length:
             self._reject(REJECT_DLC)
             return None
-        if spec.data_ids is not None:
+        data_id_list = spec.data_id_list
+        if data_id_list is not None:
             counter = data[1] & 0x0F
-            if not check_profile2_crc(data, spec.data_ids[counter]):  # type: ignore[arg-type]  # bytearray reads as bytes
+            if not e2e_p02_check(data, data_id_list, length=0):
                 self._reject(REJECT_CRC)
                 return None
             last = self._last_counter.get(spec.frame_id)
@@ -265,7 +290,8 @@ class FrameReceiver:
                 stats.lost += delta - 1
             self._last_counter[spec.frame_id] = counter
         try:
-            values = spec.message.decode(data, decode_choices=False, scaling=True)
+            layout = spec.layout
+            values = layout.decode(data) if layout is not None else spec.decode(data)
         except Exception:  # cantools raises various errors on malformed payloads
             self._reject(REJECT_DECODE)
             return None
