@@ -9,6 +9,7 @@ command needs and nothing more: ``hil tcu`` loads neither the plant nor scipy.
 """
 from __future__ import annotations
 
+import argparse
 import importlib
 import signal
 import sys
@@ -17,6 +18,13 @@ import threading
 from hil.commands.common import EXIT_BAD_INPUT, EXIT_CHECKS_FAILED, Parser, UsageError
 from hil.core.config_loader import ConfigError
 from hil.core.extras import MissingExtraError
+
+EXIT_CODES_HELP = """exit codes:
+  0    success (a Ctrl-C'd real-time run too: status "interrupted", its data kept)
+  1    a run that failed (summary.json status "failed": a node, the server or the bus died) or failed its checks
+  2    bad input: config, scenario, arguments, files, a bus or driver that cannot be opened
+  130  interrupted before a run started, or a lockstep run stopped by Ctrl-C
+"""
 
 # subcommand -> module in hil.commands (the order of ``hil --help``)
 COMMANDS = {
@@ -36,7 +44,8 @@ def _requested_command(argv: list[str]) -> str | None:
 
 def build_parser(only: str | None = None) -> Parser:
     """The ``hil`` parser with every subcommand, or with ``only`` that one registered."""
-    parser = Parser(prog="hil", description="TCC pressure-observer HIL bench over CAN")
+    parser = Parser(prog="hil", description="TCC pressure-observer HIL bench over CAN", epilog=EXIT_CODES_HELP,
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("-d", "--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name, module in COMMANDS.items():

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from hil.cli import main
+from hil.commands.common import print_summary
 from hil.core.recorder import read_signals_csv
 
 
@@ -57,3 +58,29 @@ def test_bad_config_key_names_file_and_key(tmp_path, capsys):
 def test_debug_shows_traceback(tmp_path):
     with pytest.raises(Exception, match="no such file or name"):
         main(["--debug", "run", "--lockstep", "--scenario", "nope", "--out", str(tmp_path / "x")])
+
+
+def test_help_lists_the_exit_codes(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "exit codes:" in out and "  2    bad input" in out and "  130  interrupted" in out
+
+
+def test_a_missing_interface_driver_is_the_drivers_own_error_and_exit_2(tmp_path, capsys):
+    """A CAN interface whose driver is not installed (PCAN-Basic here): its own message, exit 2, no run directory
+    (it used to be exit 1 and 'plant process did not come up; see plant.log')."""
+    out = tmp_path / "run"
+    assert main(["run", "-i", "pcan", "-c", "PCAN_USBBUS1", "--duration", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("error: bus pcan:PCAN_USBBUS1: cannot open: ") and "pcan" in err[-1].lower()
+    assert not out.exists()
+
+
+def test_the_console_summary_says_interrupted(tmp_path, capsys):
+    assert main(["run", "--lockstep", "--duration", "0.5", "--out", str(tmp_path / "run")]) == 0
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert capsys.readouterr().out.splitlines()[0].endswith("  status ok")
+    summary["status"] = "interrupted"  # as a Ctrl-C'd real-time run records it
+    print_summary(summary, "OUT")
+    out = capsys.readouterr().out
+    assert "status interrupted" in out and "interrupted after 50 cycles: what ran until then is kept in OUT/" in out

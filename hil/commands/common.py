@@ -122,8 +122,10 @@ def bus_args_for_child(args, bus_cfg) -> list[str]:
 def add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
     parser.add_argument("--scenario", default="slip-steps", help="scenario name (configs/scenarios/) or file")
-    parser.add_argument("--duration", type=float, help="seconds to run (default: the scenario's)")
-    parser.add_argument("--out", help="run directory (default runs/<timestamp>/)")
+    parser.add_argument("--duration", type=float, help="seconds to run, finite and >= one 10 ms cycle "
+                                                       "(default: the scenario's)")
+    parser.add_argument("--out", help="run directory for summary.json, signals.csv, can.blf "
+                                      "(default runs/<timestamp>/)")
 
 
 def load_run_inputs(args, load_config):
@@ -148,7 +150,8 @@ def print_summary(summary: dict, out: str) -> None:
     def fmt(x, spec=".3f"):
         return "n/a" if x is None else format(x, spec)
 
-    print(f"scenario {summary['scenario']}  mode {summary['mode']}  bus {summary['bus']}")
+    print(f"scenario {summary['scenario']}  mode {summary['mode']}  bus {summary['bus']}  "
+          f"status {summary.get('status', 'n/a')}")
     period = tm.get("period_us") or {}  # null figures: a TCU that died before it reported them
     print(f"cycles {summary['cycles']} in {summary['duration_s']:.1f} s  "
           f"period p50/p99/max {fmt(period.get('p50'), '.0f')}/{fmt(period.get('p99'), '.0f')}/"
@@ -158,5 +161,7 @@ def print_summary(summary: dict, out: str) -> None:
           f"{fmt(se.get('steady_rms'), '.2f')} rpm ({se.get('steady_after_step_s', 0)} s after a target change)  "
           f"pressure error rms {fmt(pe['rms'])} bar, max {fmt(pe['max_abs'])} bar")
     print(f"results in {out}/ (summary.json, signals.csv, can.blf)")
+    if summary.get("status") == "interrupted":
+        print(f"interrupted after {summary['cycles']} cycles: what ran until then is kept in {out}/")
     for warning in summary.get("warnings") or ():  # what the bus did that the scenario did not ask for
         print(f"warning: {warning}", file=sys.stderr)

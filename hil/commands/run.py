@@ -24,7 +24,14 @@ from hil.commands.common import (
     removed_if_refused,
 )
 from hil.core import recorder
-from hil.core.bus import RemoteServer, bus_label, check_remote_server, interface_exists, socketcan_available
+from hil.core.bus import (
+    RemoteServer,
+    bus_label,
+    check_remote_server,
+    interface_exists,
+    open_bus,
+    socketcan_available,
+)
 from hil.core.checks import evaluate
 from hil.core.config import load_bench_config
 from hil.core.report_files import write_report
@@ -68,6 +75,10 @@ def _run(args, cfg, scenario, out: str) -> int:
                 summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg), args.config,
                                             args.scenario, scenario.duration_s, out, server=server)
         else:  # SocketCAN, another interface, or a python-can-remote server that runs already (-i remote -c URL)
+            if bus_cfg.interface not in ("remote", "socketcan"):
+                # open and close it here first: a missing driver or device is the driver's own one-line error
+                # and exit 2, not a plant process that "did not come up" (its log held the reason)
+                open_bus(bus_cfg).shutdown()
             if bus_cfg.interface == "remote":
                 check_remote_server(bus_cfg)
                 print(f"bus: joining the python-can-remote server on {bus_cfg.remote_url}", flush=True)
