@@ -23,9 +23,9 @@ from hil.core import recorder
 from hil.core.bus import REMOTE_TOKEN_ENV, RemoteServer, bus_label, open_bus
 from hil.core.config import BenchConfig, BusConfig
 from hil.core.config_loader import ConfigError
+from hil.core.design_cache import write_tcu_design_file
 from hil.core.flood import FloodSender, FloodThread
 from hil.core.node_faults import NodeFault
-from hil.core.observer_design_setup import design_all_gears, write_designs
 from hil.core.parent_watch import child_environment
 from hil.core.signal_log import SIGNALS_FILE
 from hil.core.summary import Failure, PlantFacts, RunFacts, build_summary, merge_counts
@@ -243,7 +243,7 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
                               "its own to kill (--bus remote starts one)")
     os.makedirs(out_dir, exist_ok=True)
     design_path = os.path.join(out_dir, "observer_design.yaml")
-    write_designs(design_path, design_all_gears(cfg, load_tcu_actuator_model(cfg)), cfg)
+    write_tcu_design_file(cfg, load_tcu_actuator_model, design_path)  # from the design cache where it can
     for stale in (PLANT_READY_FILE, TCU_STARTED_FILE, TCU_RESULT_FILE, PLANT_RESULT_FILE):
         if os.path.exists(os.path.join(out_dir, stale)):
             os.remove(os.path.join(out_dir, stale))
