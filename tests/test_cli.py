@@ -28,7 +28,7 @@ def test_lockstep_run_writes_contract_files(tmp_path, capsys):
 @pytest.mark.parametrize("argv, fragment", [
     (["run", "--lockstep", "--scenario", "nope"], "scenario 'nope': no such file or name"),
     (["run", "--lockstep", "--duration", "-1"], "--duration: -1.0 s is shorter than one TCU cycle (0.01 s)"),
-    (["run", "--lockstep", "--bus", "vcan0"], "--lockstep runs both nodes on python-can virtual buses"),
+    (["run", "--lockstep", "--bus", "vcan0"], "--lockstep runs both nodes on the in-process lockstep bus"),
     (["run", "--bus", "kafka"], "--bus: 'kafka' is not virtual, remote or a SocketCAN channel"),
     (["run", "--bus", "remote", "--remote-url", "ws://10.0.0.1:1234", "--duration", "1"],
      "only serves on loopback"),

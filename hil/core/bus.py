@@ -1,6 +1,7 @@
 """Bus factory: every node gets a ``can.BusABC``; only this module knows how transports are opened.
 
-Transports: python-can ``virtual`` (one process), python-can-remote (a server hosting a virtual bus that
+Transports: the lockstep bus (``LockstepChannel``: one process, one thread, the default of ``hil run
+--lockstep`` and the studies), python-can ``virtual`` (one process), python-can-remote (a server hosting a virtual bus that
 several processes join over ``ws://127.0.0.1:PORT``; the bench's own server, ``hil.core.remote_server``,
 always bound to loopback, on a free port unless a URL names one; an optional token), SocketCAN (``vcan0`` or
 a real ``can0``), or any python-can interface given with ``-i/-c/-b`` or python-can's own config file and
@@ -18,6 +19,7 @@ import sys
 import tempfile
 import time
 import typing
+from collections import deque
 from dataclasses import replace
 from urllib.parse import urlparse
 
@@ -104,6 +106,71 @@ class RemoteLinkBus(can.BusABC):
             if sock is not None:
                 sock.close()
             can.BusABC.shutdown(self.bus)
+
+
+class LockstepChannel:
+    """The wire of a lockstep run: an in-process bus for one thread, the lighter path beside python-can's
+    ``virtual`` (which deep-copies every frame for every receiver, through a thread-safe ``queue.Queue``).
+
+    ``open()`` gives a node its handle (a :class:`LockstepBus`, a ``can.BusABC``). A frame sent on one handle
+    reaches every other handle on the channel, in send order, as python-can ``virtual`` delivers it with
+    ``receive_own_messages=False, preserve_timestamps=True``: each receiver gets its own copy (its own
+    ``data``), with the sender's timestamp, ``channel`` = this channel's name and ``is_rx`` True.
+    """
+
+    def __init__(self, name: str):
+        self.name = name
+        self.handles: list[LockstepBus] = []
+
+    def open(self) -> LockstepBus:
+        return LockstepBus(self)
+
+    def deliver(self, sender: LockstepBus, msg: can.Message) -> None:
+        name = self.name
+        for handle in self.handles:
+            if handle is not sender:
+                handle.queue.append(can.Message(
+                    timestamp=msg.timestamp, arbitration_id=msg.arbitration_id, is_extended_id=msg.is_extended_id,
+                    is_remote_frame=msg.is_remote_frame, is_error_frame=msg.is_error_frame, channel=name,
+                    dlc=msg.dlc, data=bytearray(msg.data), is_fd=msg.is_fd, is_rx=True,
+                    bitrate_switch=msg.bitrate_switch, error_state_indicator=msg.error_state_indicator))
+
+
+class LockstepBus(can.BusABC):
+    """One node's handle on a :class:`LockstepChannel`: ``send`` hands the frame to the others' queues
+    (``collections.deque``), ``recv`` takes the oldest frame waiting, or None at once: the lockstep run is
+    one thread, so waiting (``timeout``) could never bring a frame and is not done. Filters
+    (``set_filters``) apply as on any ``can.BusABC``. Closed by ``shutdown``."""
+
+    def __init__(self, channel: LockstepChannel):
+        self.lockstep_channel = channel
+        self.queue: deque[can.Message] = deque()
+        self.channel_info = f"lockstep bus channel {channel.name}"
+        super().__init__(channel=channel.name)
+        channel.handles.append(self)
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        if self._is_shutdown:
+            raise can.CanOperationError("Cannot operate on a closed bus")
+        self.lockstep_channel.deliver(self, msg)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        if self._is_shutdown:
+            raise can.CanOperationError("Cannot operate on a closed bus")
+        queue = self.queue
+        while queue:
+            msg = queue.popleft()
+            if self.filters is None or self._matches_filters(msg):
+                return msg
+        return None
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        return self.recv(timeout), True
+
+    def shutdown(self) -> None:
+        if not self._is_shutdown and self in self.lockstep_channel.handles:
+            self.lockstep_channel.handles.remove(self)
+        super().shutdown()
 
 
 def remote_client_url(cfg: BusConfig) -> str:

@@ -1,8 +1,10 @@
-"""Lockstep: both nodes in one process, each on its own python-can ``virtual`` Bus, on a simulated clock.
+"""Lockstep: both nodes in one process, each on its own ``can.BusABC``, on a simulated clock.
 
-Plant and TCU each on their own python-can ``virtual`` Bus on one private channel; every 10 ms the TCU
-runs its cycle on the plant's latest frames, then the plant applies the received duty and integrates the
-next 10 ms. Deterministic and as fast as the CPU allows.
+Plant and TCU each on their own handle of one private channel, the in-process lockstep bus
+(``hil.core.bus.LockstepChannel``) or, with ``bus="virtual"``, python-can's ``virtual`` interface (the same
+frames in the same order, several times slower); every 10 ms the TCU runs its cycle on the plant's latest
+frames, then the plant applies the received duty and integrates the next 10 ms. Deterministic and as fast
+as the CPU allows.
 """
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import can
 import numpy as np
 
 from hil.core import recorder
-from hil.core.bus import open_bus
+from hil.core.bus import LockstepChannel, open_bus
 from hil.core.config import BenchConfig, BusConfig
 from hil.core.cycle_telemetry import CycleTelemetry
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
@@ -27,6 +29,9 @@ from hil.core.summary import PlantFacts, RunFacts, build_summary
 from hil.core.tcu_assembly_with_design import build_tcu_node
 from tcc_can.codec import Codec
 from tcu_emulator.scheduler import PeriodicScheduler, SimClock, period_statistics_us
+
+LOCKSTEP_BUS, VIRTUAL_BUS = "lockstep", "virtual"
+LOCKSTEP_BUSES = (LOCKSTEP_BUS, VIRTUAL_BUS)
 
 
 class LockstepResult:
@@ -43,29 +48,39 @@ class LockstepResult:
 
 def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec | None = None,
                  duty_schedule=None, model=None, estimators=None, plant_bench_frame: bool | None = None,
-                 write_files: bool = True, bench_listener: can.Listener | None = None) -> LockstepResult:
+                 write_files: bool = True, bench_listener: can.Listener | None = None,
+                 bus: str = LOCKSTEP_BUS) -> LockstepResult:
     """Run ``scenario`` in lockstep; write the run directory when ``out_dir`` is given (``signals.csv`` and
     ``can.blf`` stream as the run goes), else keep the signals in memory (``signal_log.SignalStore``).
-    ``bench_listener`` gets every frame the CAN log gets (a bench logger: e.g. the bench-only frames)."""
+    ``bench_listener`` gets every frame the CAN log gets (a bench logger: e.g. the bench-only frames).
+    ``bus``: ``"lockstep"`` (the in-process bus) or ``"virtual"`` (python-can's)."""
+    if bus not in LOCKSTEP_BUSES:
+        raise ValueError(f"lockstep bus {bus!r}: expected one of {', '.join(LOCKSTEP_BUSES)}")
     codec = codec or Codec.from_dbc()
     check_faults(scenario, codec)  # before any bus is opened
     channel = f"lockstep-{uuid.uuid4().hex[:12]}"
-    bus_cfg = BusConfig(interface="virtual", channel=channel)
+    if bus == VIRTUAL_BUS:
+        bus_cfg = BusConfig(interface="virtual", channel=channel)
+
+        def open_handle() -> can.BusABC:
+            return open_bus(bus_cfg, lockstep=True)
+    else:
+        open_handle = LockstepChannel(channel).open
     run_dir = out_dir if write_files else None
     if run_dir:
         os.makedirs(run_dir, exist_ok=True)
     plant_clock, tcu_clock = FrameClock(), FrameClock()  # frames carry simulated time, from 0
     can_log = recorder.CanLog(os.path.join(run_dir, recorder.CAN_LOG_FILE)) if run_dir else None
     sink = CsvSignalSink(os.path.join(run_dir, SIGNALS_FILE)) if run_dir else SignalStore()
-    plant_bus = with_faults(open_bus(bus_cfg, lockstep=True), scenario, codec, plant_clock)
-    tcu_bus = open_bus(bus_cfg, lockstep=True)
+    plant_bus = with_faults(open_handle(), scenario, codec, plant_clock)
+    tcu_bus = open_handle()
     if can_log is not None:
         tcu_bus = recorder.LoggedBus(tcu_bus, can_log)
     if bench_listener is not None:
         tcu_bus = recorder.LoggedBus(tcu_bus, bench_listener)
     tcu_bus = with_faults(tcu_bus, scenario, codec, tcu_clock)
     # a flood is a third client on the channel: it sees the cycle's bench frames, fills what is left of the slot
-    flood = FloodSender(open_bus(bus_cfg, lockstep=True), scenario.floods, codec.bitrate(), cfg.tcu.cycle_s) \
+    flood = FloodSender(open_handle(), scenario.floods, codec.bitrate(), cfg.tcu.cycle_s) \
         if scenario.floods else None
     try:
         clock = SimClock(0.0)
@@ -111,7 +126,7 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
                    "deadline_misses": scheduler.deadline_misses, "clock": "simulated",
                    "compute_us": tcu_compute.compute_us()}  # wall-clock µs: not deterministic, unlike the rest
     duration_s = round(tcu.k * period, 6) if interrupted else scenario.duration_s
-    facts = RunFacts(scenario=scenario.name, mode="lockstep", bus=f"virtual:{channel}", duration_s=duration_s,
+    facts = RunFacts(scenario=scenario.name, mode="lockstep", bus=f"{bus}:{channel}", duration_s=duration_s,
                      timing=task_timing,
                      frames=recorder.frame_statistics(tcu.tx_frames + plant_node.tx_frames
                                                       - frames_dropped(tcu_bus, plant_bus),
