@@ -36,6 +36,7 @@ from hil.core.checks import evaluate
 from hil.core.config import load_bench_config
 from hil.core.report_files import write_report
 from hil.core.run_report import SUMMARY_FILE
+from hil.core.status_line import live_status
 from hil.core.summary import CHECKS_KEY, STATUS_FAILED
 from hil.engines.lockstep import run_lockstep
 from hil.engines.two_process import run_two_processes
@@ -74,8 +75,9 @@ def _run(args, cfg, scenario, out: str) -> int:
                 bus_cfg = replace(bus_cfg, remote_url=server.url)
                 print(f"bus: python-can-remote server on {server.url}"
                       + (" (clients need the token)" if bus_cfg.remote_token else ""), flush=True)
-                summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg), args.config,
-                                            args.scenario, scenario.duration_s, out, server=server)
+                with live_status(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, enabled=not args.quiet):
+                    summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg),
+                                                args.config, args.scenario, scenario.duration_s, out, server=server)
         else:  # SocketCAN, another interface, or a python-can-remote server that runs already (-i remote -c URL)
             if bus_cfg.interface not in ("remote", "socketcan"):
                 # open and close it here first: a missing driver or device is the driver's own one-line error
@@ -84,8 +86,9 @@ def _run(args, cfg, scenario, out: str) -> int:
             if bus_cfg.interface == "remote":
                 check_remote_server(bus_cfg)
                 print(f"bus: joining the python-can-remote server on {bus_cfg.remote_url}", flush=True)
-            summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg), args.config,
-                                        args.scenario, scenario.duration_s, out)
+            with live_status(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, enabled=not args.quiet):
+                summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg), args.config,
+                                            args.scenario, scenario.duration_s, out)
         summary.setdefault("bus", bus_label(bus_cfg))
     print_summary(summary, out)
     if scenario.checks:
@@ -114,6 +117,8 @@ def add_subparser(sub) -> None:
                                                                  "lockstep bus (--bus virtual: python-can's)")
     p.add_argument("--report", action="store_true", help="write report.md, report.html and report.png into the "
                                                          "run directory at the end (as 'hil report OUT')")
+    p.add_argument("--quiet", action="store_true", help="no live status line during a real-time run (it is "
+                                                        "drawn by a passive listener on the bus, outside the nodes)")
     add_common(p)
     add_bus_options(p)
     p.set_defaults(func=cmd_run)
