@@ -45,30 +45,41 @@ class CanLog(can.Listener):
 
     The file is opened with the first frame, so a bench that fails to build leaves none behind. The bench
     is one bus, logged as channel 1: a transport's channel name (a virtual channel, a python-can-remote URL)
-    is dropped, since BLF would read trailing digits of it as a channel number. Crash-safe: the log reaches
-    the file at its first frame and then at least once every ``flush_every_s`` of frame time (a BLF file as
-    a complete file, ``DurableBLFWriter``; a text log by flushing it), so a killed node loses at most the
-    last second and leaves a readable file with absolute timestamps.
+    is dropped, since BLF would read trailing digits of it as a channel number. Off the cycle path: a frame
+    is only kept (appended to a list); the writer packs, compresses and writes what was kept when it is
+    flushed, at the first frame and then at the first frame ``flush_every_s`` of frame time after the last
+    flush. Crash-safe as before: each flush leaves the file complete (a BLF file with its header,
+    ``DurableBLFWriter``; a text log flushed), so a killed node loses at most the last second and leaves a
+    readable file with absolute timestamps. The file's bytes are what writing each frame at once gives.
     """
 
     def __init__(self, path: str, flush_every_s: float = FLUSH_EVERY_S):
         self.path = path
         self.flush_every_s = flush_every_s
         self.writer: can.Listener | None = None
-        self._next_flush_s = math.inf
+        self._next_flush_s = -math.inf
+        self._pending: list[can.Message] = []
 
     def on_message_received(self, msg: can.Message) -> None:
-        if self.writer is None:
-            self.writer = DurableBLFWriter(self.path) if self.path.lower().endswith(".blf") else can.Logger(self.path)
-            self._next_flush_s = -math.inf
         msg.channel = None
-        self.writer.on_message_received(msg)
+        self._pending.append(msg)
         if msg.timestamp >= self._next_flush_s:
             self.flush()
             self._next_flush_s = msg.timestamp + self.flush_every_s
 
+    def _write_pending(self) -> None:
+        if not self._pending:
+            return
+        if self.writer is None:
+            self.writer = DurableBLFWriter(self.path) if self.path.lower().endswith(".blf") else can.Logger(self.path)
+        write = self.writer.on_message_received
+        for msg in self._pending:
+            write(msg)
+        self._pending = []
+
     def flush(self) -> None:
         """Everything logged so far onto the file (as a complete BLF file for ``.blf``)."""
+        self._write_pending()
         if isinstance(self.writer, DurableBLFWriter):
             self.writer.commit()
             return
@@ -77,6 +88,7 @@ class CanLog(can.Listener):
             file.flush()
 
     def stop(self) -> None:
+        self._write_pending()
         if self.writer is not None:
             self.writer.stop()
 
@@ -96,6 +108,14 @@ class LoggedBus(can.BusABC):
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self.bus.send(msg, timeout)
         self.log(msg)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        if self.filters is not None:  # python-can's own loop applies them
+            return super().recv(timeout)
+        msg = self.bus.recv(timeout)  # the cycle path: no second timeout loop around the wrapped bus's
+        if msg is not None:
+            self.log(msg)
+        return msg
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         msg = self.bus.recv(timeout)
