@@ -45,7 +45,7 @@ Where the measured features come from (numbers: ``hil.studies.actuator_check.cha
 
 With ``pwm_ripple=False`` (default) the solenoid valve is the PWM-period average of the switching
 model: the coil, the rate-limited latching armature and the solenoid chamber are simulated once per
-parameter set over carrier periods (``_pwm_tables``), giving the mean stroke versus duty and effective
+parameter set over carrier periods (``plant_sim.pwm_tables``, cached on disk), giving the mean stroke versus duty and effective
 opening fractions that reproduce the switching model's mean solenoid pressure and flow (so
 ``pwm_carrier_hz`` shapes the map).  With ``pwm_ripple=True`` the coil sees the on/off PWM and the
 armature moves in time, which gives the pressure ripple (~0.16 bar peak to peak at 70 %).  Its mean
@@ -55,9 +55,10 @@ hysteresis (as PWM dither does on real valves).
 Units: pressures bar (gauge), spool position mm, time s, flows m^3/s inside.  No scipy here: this
 module runs in the real-time plant process.
 
-The fixed-step integrator the plant runs (``ActuatorStepper``) and the settled state
-(``actuator_initial_state``) are in ``plant_sim.actuator_stepper``; the helpers here without a leading
-underscore (derived constants, derivatives, table lookup, orifice law) are shared with it.
+The derivatives, the orifice law and the table lookups are numba kernels over a packed constants array
+(``plant_sim.kernels.actuator_physics``; ``DerivedConstants.array`` and ``.tables``); ``actuator_rhs`` calls
+them. The fixed-step integrator the plant runs (``ActuatorStepper``) and the settled state
+(``actuator_initial_state``) are in ``plant_sim.actuator_stepper``.
 """
 
 from __future__ import annotations
@@ -67,6 +68,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .kernels.actuator_physics import ACTUATOR_CONSTANTS, internal_derivatives
+from .pwm_tables import pwm_tables
 
 __all__ = [
     "IDX_DISENGAGE",
@@ -191,118 +195,13 @@ def oil_viscosity_cSt(temp_degC: float, nu40_cSt: float, nu100_cSt: float) -> fl
 
 
 # ----------------------------------------------------------------------------------------------
-# PWM-period averages of the switching solenoid valve
-
-
-def armature_rate(i_A: float, a: float, i_pull: float, i_drop: float, rate: float) -> float:
-    """Armature speed [stroke/s]: moves towards the inlet seat while the current exceeds the gap-dependent
-    threshold (pull-in at a = 0, drop-out at a = 1: the magnetic latch), else back; 0 at the seats."""
-    if i_A > i_pull + (i_drop - i_pull) * a:
-        return rate if a < 1.0 else 0.0
-    return -rate if a > 0.0 else 0.0
-
-
-def open_fractions(a: float, ov_in: float, ov_ex: float) -> tuple[float, float]:
-    """Inlet and exhaust opening, fraction of the full seat area, at armature stroke ``a``."""
-    f_in = (a - ov_in) / (1.0 - ov_in)
-    f_ex = (1.0 - ov_ex - a) / (1.0 - ov_ex)
-    return (min(max(f_in, 0.0), 1.0), min(max(f_ex, 0.0), 1.0))
-
-
-@functools.lru_cache(maxsize=16)
-def _pwm_tables(carrier_hz, v_supply, r_ohm, l_h, i_pull, i_drop, travel_s, ov_in, ov_ex,
-                k_in, k_ex, c_sol, p_mod_bar, t2):
-    """Averaged solenoid valve: period means versus duty from the switching model.
-
-    Simulates, for 201 duties at once, the coil (exact per sample), the rate-limited latching armature
-    and the solenoid chamber (supply held at ``p_mod_bar``, spool still) over 8 carrier periods and
-    averages the last one.  Returns tuples: mean stroke versus duty (uniform 0..1), and the effective
-    inlet / exhaust opening fractions versus mean stroke (uniform 0..1).  "Effective" means: with the
-    chamber at its mean pressure, the orifices at these openings pass the true period-mean flows, so the
-    averaged model has the switching model's mean solenoid pressure and through-flow (the pressure
-    swings strongly within a 50 Hz period, so plain mean openings would be biased).
-    """
-    duty = np.linspace(0.0, 100.0, 201)
-    period = 1.0 / carrier_hz
-    n = 1000
-    dt = period / n
-    tau = l_h / r_ohm
-    i_full = v_supply / r_ohm
-    e1 = math.exp(-dt / tau)
-    on_s = duty / 100.0 * period
-    i = np.zeros_like(duty)
-    a = np.zeros_like(duty)
-    ps = np.zeros_like(duty)
-    acc = {key: np.zeros_like(duty) for key in ("a", "in", "ex", "ps", "qin", "qex")}
-    rate = dt / travel_s
-    n_periods = 8
-
-    def sq(x):
-        return x / np.sqrt(np.sqrt(x * x + t2))
-
-    def dsq(x):
-        r = x * x + t2
-        return (1.0 - 0.5 * x * x / r) / np.sqrt(np.sqrt(r))
-
-    for k in range(n_periods * n):
-        t0 = (k % n) * dt
-        frac = np.clip((on_s - t0) / dt, 0.0, 1.0)  # switched on for the first `frac` of the sample
-        i = i * e1 + i_full * (1.0 - np.exp(-frac * dt / tau)) * np.exp(-(1.0 - frac) * dt / tau)
-        up = i > i_pull + (i_drop - i_pull) * a
-        a = np.clip(a + np.where(up, rate, -rate), 0.0, 1.0)
-        f_in = np.clip((a - ov_in) / (1.0 - ov_in), 0.0, 1.0)
-        f_ex = np.clip((1.0 - ov_ex - a) / (1.0 - ov_ex), 0.0, 1.0)
-        q_in = k_in * f_in * sq(p_mod_bar - ps)
-        q_ex = k_ex * f_ex * sq(ps)
-        fp = -k_in * f_in * dsq(p_mod_bar - ps) - k_ex * f_ex * dsq(ps)
-        ps = ps + dt * (q_in - q_ex) / (c_sol - dt * fp)
-        if k >= (n_periods - 1) * n:
-            acc["a"] += a
-            acc["in"] += f_in
-            acc["ex"] += f_ex
-            acc["ps"] += ps
-            acc["qin"] += q_in
-            acc["qex"] += q_ex
-    m = {key: v / n for key, v in acc.items()}
-    # effective openings: orifice law at the mean pressure reproduces the mean flows
-    s_in = k_in * sq(p_mod_bar - m["ps"])
-    s_ex = k_ex * sq(m["ps"])
-    q = 0.5 * (m["qin"] + m["qex"])  # equal at the periodic steady state
-    eff_in = np.where(s_in > 1e-9 * k_in, q / np.maximum(s_in, 1e-30), m["in"])
-    eff_ex = np.where(s_ex > 1e-9 * k_ex, q / np.maximum(s_ex, 1e-30), m["ex"])
-    eff_in = np.where(m["in"] < 1e-6, 0.0, np.where(m["ex"] < 1e-6, 1.0, eff_in))
-    eff_ex = np.where(m["ex"] < 1e-6, 0.0, np.where(m["in"] < 1e-6, 1.0, eff_ex))
-    # on a uniform grid of the mean stroke (monotone in duty)
-    a_grid = np.linspace(0.0, 1.0, 401)
-    xa, keep = np.unique(m["a"], return_index=True)
-    if len(xa) < 2:
-        raise ValueError("PWM solenoid never switches: check currents, travel and carrier")
-    in_of_a = np.interp(a_grid, xa, eff_in[keep])
-    ex_of_a = np.interp(a_grid, xa, eff_ex[keep])
-    a_of_duty = np.interp(np.linspace(0.0, 100.0, 401), duty, m["a"])
-    return (tuple(a_of_duty.tolist()), tuple(in_of_a.tolist()), tuple(ex_of_a.tolist()),
-            tuple(m["ps"].tolist()))
-
-
-def table_lookup(table, u: float) -> float:
-    """Linear interpolation in a table sampled uniformly on u in [0, 1]."""
-    n = len(table) - 1
-    if u <= 0.0:
-        return table[0]
-    if u >= 1.0:
-        return table[n]
-    s = u * n
-    k = int(s)
-    f = s - k
-    return table[k] + f * (table[k + 1] - table[k])
-
-
-# ----------------------------------------------------------------------------------------------
 # derived constants (SI inside; pressures in bar)
 
 
 class DerivedConstants:
-    """Derived constants of one parameter set, computed once (plain floats for the inner loops)."""
+    """Derived constants of one parameter set, computed once: as attributes (SI floats) and packed for the
+    kernels, ``array`` (float64, layout ``ACTUATOR_CONSTANTS``; ``ripple`` as 1.0 / 0.0) and ``tables``
+    (3 x 401: mean stroke of duty, effective inlet and exhaust opening of stroke; read-only)."""
 
     def __init__(self, p: ActuatorParams) -> None:
         mu_ratio = (oil_viscosity_cSt(p.oil_temp_degC, p.oil_visc_40C_cSt, p.oil_visc_100C_cSt)
@@ -362,35 +261,23 @@ class DerivedConstants:
         # supply pressure for the PWM-average tables: setpoint minus the typical droop (the modulator
         # settles at 4.02-4.04 bar with the nominal demand)
         self.p_mod_nominal = p.modulator_setpoint_bar - 0.4 * p.modulator_band_bar
-        tabs = _pwm_tables(p.pwm_carrier_hz, p.supply_voltage_V, p.coil_resistance_ohm, self.l_h,
-                           p.pull_in_current_A, p.drop_out_current_A, self.travel_s, self.ov_in, self.ov_ex,
-                           self.korif * p.sol_inlet_area_mm2 * 1e-6,
-                           self.korif * p.sol_exhaust_area_mm2 * 1e-6,
-                           self.c_sol, self.p_mod_nominal, self.t2)
+        # what the PWM-average tables depend on (``plant_sim.pwm_tables``; their disk-cache key)
+        self.pwm_table_inputs = (p.pwm_carrier_hz, p.supply_voltage_V, p.coil_resistance_ohm, self.l_h,
+                                 p.pull_in_current_A, p.drop_out_current_A, self.travel_s, self.ov_in, self.ov_ex,
+                                 self.korif * p.sol_inlet_area_mm2 * 1e-6,
+                                 self.korif * p.sol_exhaust_area_mm2 * 1e-6,
+                                 self.c_sol, self.p_mod_nominal, self.t2)
+        tabs = pwm_tables(*self.pwm_table_inputs)
         self.tab_a_of_duty, self.tab_in_of_a, self.tab_ex_of_a, self.tab_ps_switching = tabs
+        self.array = np.array([float(getattr(self, name)) for name in ACTUATOR_CONSTANTS], dtype=np.float64)
+        self.array.flags.writeable = False
+        self.tables = np.array(tabs[:3], dtype=np.float64)
+        self.tables.flags.writeable = False
 
 
 @functools.lru_cache(maxsize=32)
 def derived_constants(p: ActuatorParams) -> DerivedConstants:
     return DerivedConstants(p)
-
-
-def signed_sqrt(dp: float, t2: float) -> float:
-    """Signed, regularised square root: sign(dp) sqrt|dp| outside a laminar core of width sqrt(t2)."""
-    return dp / math.sqrt(math.sqrt(dp * dp + t2))
-
-
-def signed_sqrt_slope(dp: float, t2: float) -> float:
-    """d/d(dp) of ``signed_sqrt``."""
-    r = dp * dp + t2
-    return (1.0 - 0.5 * dp * dp / r) / math.sqrt(math.sqrt(r))
-
-
-def _pwm_level(t_s: float, duty_pct: float, carrier_hz: float) -> float:
-    """On/off PWM level at time t (period starts switched on)."""
-    ph = t_s * carrier_hz
-    ph -= math.floor(ph)
-    return 1.0 if ph < duty_pct * 0.01 else 0.0
 
 
 def solenoid_pressure_bar(x: np.ndarray) -> float:
@@ -399,63 +286,7 @@ def solenoid_pressure_bar(x: np.ndarray) -> float:
 
 
 # ----------------------------------------------------------------------------------------------
-# continuous-time model (internal units: A, stroke, bar, m, m/s, m)
-
-
-def internal_derivatives(c: DerivedConstants, t_s: float, d: float, i_a: float, a: float, pm: float,
-                         ps: float, xs: float, vs: float, z: float, pe: float, pd: float) -> tuple[float, ...]:
-    """Derivatives in internal units (spool position m, velocity m/s, friction state m)."""
-    t2 = c.t2
-    k = c.korif
-    # coil and armature
-    if c.ripple:
-        u = _pwm_level(t_s, d, c.carrier_hz)
-        di = (c.v_supply * u - c.r_ohm * i_a) / c.l_h
-        da = armature_rate(i_a, a, c.i_pull, c.i_drop, c.arm_rate)
-        f_in, f_ex = open_fractions(min(max(a, 0.0), 1.0), c.ov_in, c.ov_ex)
-    else:
-        di = (c.v_supply * d * 0.01 - c.r_ohm * i_a) / c.l_h
-        da = (table_lookup(c.tab_a_of_duty, i_a / c.i_full) - a) / c.tau_arm
-        f_in = table_lookup(c.tab_in_of_a, a)
-        f_ex = table_lookup(c.tab_ex_of_a, a)
-    # modulator valve (quasi-static reducing/relieving spool) and solenoid chamber
-    s = (c.p_set - pm) / c.band
-    if s > 0.0:
-        q_mod = k * c.a_mfeed * (s if s < 1.0 else 1.0) * signed_sqrt(c.p_line - pm, t2)
-    else:
-        q_mod = -k * c.a_mrel * (-s if s > -1.0 else 1.0) * signed_sqrt(pm, t2)
-    q_sin = k * c.a_in * f_in * signed_sqrt(pm - ps, t2)
-    q_sex = k * c.a_ex * f_ex * signed_sqrt(ps, t2)
-    dpm = (q_mod - c.g_cons * pm - q_sin) / c.c_mod
-    dps = (q_sin - q_sex - c.a_sig * vs) / c.c_sol
-    # control valve metering: feed edges overlapped, exhaust edges underlapped
-    op = xs - c.overlap
-    op = op if op > 0.0 else 0.0
-    on = -xs - c.overlap
-    on = on if on > 0.0 else 0.0
-    xe = c.underlap - xs  # engage exhaust opening
-    xe = xe if xe > 0.0 else 0.0
-    xd = c.underlap + xs  # disengage exhaust opening
-    xd = xd if xd > 0.0 else 0.0
-    kw = k * c.width
-    kx = k * c.width_ex
-    dle = c.p_line - pe
-    dld = c.p_line - pd
-    q_conv = c.g_conv * (pe - pd)
-    dpe = (kw * op * signed_sqrt(dle, t2) - kx * xe * signed_sqrt(pe, t2) - q_conv - c.g_eng * pe) / c.c_eng
-    dpd = (kw * on * signed_sqrt(dld, t2) - kx * xd * signed_sqrt(pd, t2) + q_conv - c.g_dis * pd) / c.c_dis
-    # spool forces: signal, preload + springs, feedback, dashpot, Dahl friction, flow forces, stops
-    f_flow = c.k_ff * (c.width * (on * abs(dld) - op * abs(dle)) + c.width_ex * (xe * abs(pe) - xd * abs(pd)))
-    force = (c.a_sig * ps * 1e5 - c.f0 - c.k_spring * xs - c.a_fb * (pe - pd) * 1e5 - c.c_dash * vs
-             - c.sigma0 * z + f_flow)
-    if xs > c.x_spring2:
-        force -= c.k_spring2 * (xs - c.x_spring2)
-    if xs > c.stroke:
-        force -= c.k_stop * (xs - c.stroke)
-    elif xs < -c.stroke:
-        force -= c.k_stop * (xs + c.stroke)
-    dz = vs - abs(vs) * z / c.z_max
-    return (di, da, dpm, dps, vs, force / c.mass, dz, dpe, dpd)
+# continuous-time model
 
 
 def actuator_rhs(t_s: float, x: np.ndarray, duty_pct: float, p: ActuatorParams) -> np.ndarray:
@@ -468,7 +299,8 @@ def actuator_rhs(t_s: float, x: np.ndarray, duty_pct: float, p: ActuatorParams) 
     c = derived_constants(p)
     i_a, a, pm, ps, x_mm, v_mm, z_um, pe, pd = (float(v) for v in x)
     d = min(max(float(duty_pct), 0.0), 100.0)
-    r = internal_derivatives(c, t_s, d, i_a, a, pm, ps, x_mm * 1e-3, v_mm * 1e-3, z_um * 1e-6, pe, pd)
+    r = internal_derivatives(c.array, c.tables, float(t_s), d, i_a, a, pm, ps, x_mm * 1e-3, v_mm * 1e-3,
+                             z_um * 1e-6, pe, pd)
     return np.array([r[0], r[1], r[2], r[3], r[4] * 1e3, r[5] * 1e3, r[6] * 1e6, r[7], r[8]])
 
 

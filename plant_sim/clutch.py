@@ -5,12 +5,18 @@ brakes the engine and drives the turbine, i.e. it opposes positive slip). k_c = 
 converts bar to N m. Negative P_c (disengage side higher) opens the clutch: no friction capacity. The viscous term c y is
 the *applied* clutch's equivalent damping (paper Eq. 1, slip-control region): it fades in over the first
 ``damping_fade_bar`` of pressure, c_eff = c min(max(P_c, 0) / fade, 1), so an open clutch transmits nothing
-and the converter alone carries the torque (stall, launch).
+and the converter alone carries the torque (stall, launch). The capacity and the damping are the plant
+kernels' (``plant_sim.kernels.mechanics``); the functions here take the parameter dataclass.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+
+from .kernels.mechanics import applied_damping_nms_per_rad, clutch_capacity_nm
+
+__all__ = ["ClutchParams", "clutch_capacity_nm", "clutch_gain_nm_per_bar", "effective_damping_nms_per_rad",
+           "slipping_torque_nm"]
 
 PA_PER_BAR = 1.0e5
 
@@ -32,20 +38,13 @@ def clutch_gain_nm_per_bar(p: ClutchParams) -> float:
         p.outer_radius_m**3 - p.inner_radius_m**3) * PA_PER_BAR
 
 
-def clutch_capacity_nm(k_c_nm_per_bar: float, pressure_bar: float) -> float:
-    """Kinetic friction torque capacity (N m >= 0) at differential pressure ``pressure_bar``."""
-    return k_c_nm_per_bar * pressure_bar if pressure_bar > 0.0 else 0.0
-
-
 def effective_damping_nms_per_rad(p: ClutchParams, pressure_bar: float) -> float:
     """c_eff = c min(max(P_c, 0) / fade, 1) in N m s/rad: the damping of the applied clutch."""
-    if pressure_bar <= 0.0:
-        return 0.0
-    return p.damping_nms_per_rad * min(pressure_bar / p.damping_fade_bar, 1.0)
+    return applied_damping_nms_per_rad(float(p.damping_nms_per_rad), float(p.damping_fade_bar), float(pressure_bar))
 
 
 def slipping_torque_nm(p: ClutchParams, k_c_nm_per_bar: float, slip_radps: float, pressure_bar: float) -> float:
     """T_c while slipping; sgn(0) = 0 (the lock logic decides what happens at zero slip)."""
-    capacity = clutch_capacity_nm(k_c_nm_per_bar, pressure_bar)
+    capacity = clutch_capacity_nm(float(k_c_nm_per_bar), float(pressure_bar))
     sign = 1.0 if slip_radps > 0.0 else (-1.0 if slip_radps < 0.0 else 0.0)
     return effective_damping_nms_per_rad(p, pressure_bar) * slip_radps + capacity * sign

@@ -2,15 +2,17 @@
 
 Speeds in rad/s, torques in N m, mass in kg, grade in % (positive uphill). The wheels are rigidly
 coupled to the turbine through gear and final drive (no shaft compliance), so the vehicle is one inertia
-``I_v`` at the turbine.
+``I_v`` at the turbine. The road load is the plant kernels' (``plant_sim.kernels.mechanics.road_load_nm``).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
-GRAVITY_MPS2 = 9.81
-AIR_DENSITY_KGPM3 = 1.2
+from .kernels.mechanics import AIR_DENSITY_KGPM3, GRAVITY_MPS2, road_load_nm
+
+__all__ = ["AIR_DENSITY_KGPM3", "GRAVITY_MPS2", "GearboxParams", "VehicleParams", "overall_ratio",
+           "road_load_at_wheel_nm", "turbine_speed_from_vehicle_radps", "vehicle_inertia_at_turbine_kgm2",
+           "vehicle_speed_mps"]
 
 
 @dataclass(frozen=True)
@@ -48,12 +50,8 @@ def vehicle_inertia_at_turbine_kgm2(v: VehicleParams, g: GearboxParams, gear: in
 
 def road_load_at_wheel_nm(v: VehicleParams, speed_mps: float, grade_pct: float) -> float:
     """T_l = r_w (m g f_r cos + 0.5 rho C_d A v|v| + m g sin(grade)); rolling resistance opposes motion."""
-    m = v.mass_kg + v.passengers_kg
-    angle = math.atan(grade_pct / 100.0)
-    # rolling resistance smoothed through zero speed so standstill has no discontinuity
-    rolling = m * GRAVITY_MPS2 * v.rolling_resistance * math.cos(angle) * math.tanh(speed_mps / 0.1)
-    drag = 0.5 * AIR_DENSITY_KGPM3 * v.drag_coefficient * v.frontal_area_m2 * speed_mps * abs(speed_mps)
-    return v.tire_radius_m * (rolling + drag + m * GRAVITY_MPS2 * math.sin(angle))
+    return road_load_nm(float(v.mass_kg), float(v.passengers_kg), float(v.tire_radius_m), float(v.rolling_resistance),
+                        float(v.drag_coefficient), float(v.frontal_area_m2), float(speed_mps), float(grade_pct))
 
 
 def turbine_speed_from_vehicle_radps(v: VehicleParams, g: GearboxParams, gear: int, speed_mps: float) -> float:

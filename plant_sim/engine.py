@@ -7,8 +7,9 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass, field
 
-from .tables import interp_clamped
-from .torque_converter import RADPS_TO_RPM
+import numpy as np
+
+from .kernels.mechanics import RADPS_TO_RPM, WOT_SPEED, WOT_TORQUE, engine_request_nm
 
 # Full-load curve of a 2.0 L naturally aspirated engine (guess, typical of 2000-era 4-cylinders).
 WOT_SPEED_RPM = (0.0, 600.0, 1000.0, 1500.0, 2000.0, 2500.0, 3000.0, 3500.0, 4000.0, 4500.0, 5000.0, 5500.0,
@@ -30,23 +31,29 @@ class EngineParams:
     estimate_seed: int = 1
 
 
+def full_load_table() -> np.ndarray:
+    """The full-load curve as the kernels' 2 x 14 float array (rows ``WOT_SPEED`` rpm, ``WOT_TORQUE`` N m)."""
+    table = np.empty((2, len(WOT_SPEED_RPM)))
+    table[WOT_SPEED], table[WOT_TORQUE] = WOT_SPEED_RPM, WOT_TORQUE_NM
+    table.flags.writeable = False
+    return table
+
+
 class Engine:
     """Static torque request and the ECU estimate; the lag state lives in the plant state vector."""
 
     def __init__(self, p: EngineParams):
         self.p = p
         self._rng = random.Random(p.estimate_seed)
+        self.full_load = full_load_table()
 
     def torque_request_nm(self, throttle_pct: float, w_e_radps: float) -> float:
-        """Indicated torque the engine heads for (before the lag): map x throttle - friction + idle governor."""
+        """Indicated torque the engine heads for (before the lag): map x throttle - friction + idle governor
+        (``plant_sim.kernels.mechanics.engine_request_nm``)."""
         p = self.p
-        n = w_e_radps * RADPS_TO_RPM
-        thr = min(max(throttle_pct, 0.0), 100.0) / 100.0
-        friction = p.friction_torque_nm * (0.5 + 0.5 * max(n, 0.0) / 3000.0)
-        torque = interp_clamped(WOT_SPEED_RPM, WOT_TORQUE_NM, n) * thr - friction
-        if n < p.idle_speed_rpm:
-            torque += min(p.idle_gain_nm_per_rpm * (p.idle_speed_rpm - n), p.idle_torque_max_nm) + friction
-        return torque
+        return engine_request_nm(self.full_load, float(p.friction_torque_nm), float(p.idle_speed_rpm),
+                                 float(p.idle_gain_nm_per_rpm), float(p.idle_torque_max_nm), float(throttle_pct),
+                                 float(w_e_radps))
 
     def torque_derivative(self, torque_nm: float, request_nm: float) -> float:
         """d T_e / dt of the first-order lag (N m/s)."""

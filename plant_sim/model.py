@@ -12,6 +12,8 @@ Mechanics (DESIGN.md §2, paper Eq. 1):
 actuator with its own stable stepper, holds P_c, and advances the mechanics with RK4; the engine torque
 request and the road load are evaluated once per step (held over 1 ms). The lock-up clutch sticks when
 slip crosses zero and the capacity holds the torque it must transmit; it breaks away when it cannot.
+The step is one numba kernel (``plant_sim.kernels.plant_step``, mechanics in ``plant_sim.kernels.mechanics``)
+over the state arrays and the constants packed once per gear (``PlantParts.constants``).
 """
 from __future__ import annotations
 
@@ -23,9 +25,7 @@ from . import actuator as act
 from .actuator_stepper import ActuatorStepper
 from .clutch import (
     ClutchParams,
-    clutch_capacity_nm,
     clutch_gain_nm_per_bar,
-    effective_damping_nms_per_rad,
     slipping_torque_nm,
 )
 from .driveline import (
@@ -37,6 +37,18 @@ from .driveline import (
     vehicle_inertia_at_turbine_kgm2,
 )
 from .engine import Engine, EngineParams
+from .kernels.mechanics import (
+    MECH_STATE,
+    MECHANICS_CONSTANTS,
+    S_LOCK_EVENTS,
+    S_LOCKED,
+    S_PRESSURE_BAR,
+    S_T_E,
+    S_T_S,
+    S_W_E,
+    S_W_T,
+)
+from .kernels.plant_step import plant_steps
 from .torque_converter import RADPS_TO_RPM, TorqueConverter, TorqueConverterParams
 
 
@@ -63,7 +75,8 @@ class PlantInputs:
 
 
 class PlantParts:
-    """Parameter-derived objects built once (tables, gains, inertias) for one gear."""
+    """Parameter-derived objects built once (tables, gains, inertias) for one gear; ``constants`` packs them
+    for the mechanics kernel (float64, layout ``MECHANICS_CONSTANTS``, read-only)."""
 
     def __init__(self, p: PlantParams, gear: int):
         self.p = p
@@ -74,6 +87,19 @@ class PlantParts:
         self.i_e = p.engine_inertia_kgm2
         self.i_v = vehicle_inertia_at_turbine_kgm2(p.vehicle, p.gearbox, gear)
         self.ratio = overall_ratio(p.gearbox, gear)
+        e, c, v = p.engine, p.clutch, p.vehicle
+        values = {
+            "step_s": p.step_s, "i_e": self.i_e, "i_v": self.i_v, "ratio": self.ratio, "k_c": self.k_c,
+            "torque_lag_s": e.torque_lag_s, "static_friction_ratio": c.static_friction_ratio,
+            "clutch_damping": c.damping_nms_per_rad, "damping_fade_bar": c.damping_fade_bar,
+            "mass_kg": v.mass_kg, "passengers_kg": v.passengers_kg, "tire_radius_m": v.tire_radius_m,
+            "rolling_resistance": v.rolling_resistance, "drag_coefficient": v.drag_coefficient,
+            "frontal_area_m2": v.frontal_area_m2, "friction_torque_nm": e.friction_torque_nm,
+            "idle_speed_rpm": e.idle_speed_rpm, "idle_gain_nm_per_rpm": e.idle_gain_nm_per_rpm,
+            "idle_torque_max_nm": e.idle_torque_max_nm, "coast_factor": p.converter.coast_factor,
+        }
+        self.constants = np.array([float(values[name]) for name in MECHANICS_CONSTANTS], dtype=np.float64)
+        self.constants.flags.writeable = False
 
 
 def plant_rhs(t_s: float, x: np.ndarray, u: PlantInputs, p: PlantParams, parts: PlantParts) -> np.ndarray:
@@ -116,13 +142,19 @@ class PlantOutputs:
 
 
 class Plant:
-    """Fixed-step plant. ``advance(dt_s, inputs)`` integrates ``dt_s`` in steps of ``params.step_s``."""
+    """Fixed-step plant. ``advance(dt_s, inputs)`` integrates ``dt_s`` in steps of ``params.step_s``.
+
+    The state is two float arrays the kernel updates in place: the mechanics (``MECH_STATE``: time s,
+    w_e and w_t rad/s, T_e N m, locked, lock events, P_c bar; read and set through the attributes of those
+    names) and the actuator's ``actuator.x``.
+    """
 
     def __init__(self, params: PlantParams, inputs: PlantInputs, vehicle_speed_mps: float,
                  slip_rpm: float = 100.0, engine_torque_nm: float | None = None):
         self.params = params
         self.inputs = inputs
         self.parts = PlantParts(params, inputs.gear)
+        self._s = np.zeros(len(MECH_STATE))
         w_t = turbine_speed_from_vehicle_radps(params.vehicle, params.gearbox, inputs.gear, vehicle_speed_mps)
         self.w_t = w_t
         self.w_e = w_t + slip_rpm / RADPS_TO_RPM
@@ -133,6 +165,68 @@ class Plant:
         self.actuator = ActuatorStepper(params.actuator, params.step_s, duty_pct=inputs.duty_pct)
         self.pressure_bar = act.actuator_output_bar(self.actuator.x, params.actuator)
         self.lock_events = 0
+        self._steps(0)  # compiles the kernel (or loads it from numba's cache) now, not in the first cycle
+
+    # -- the state, kept in the kernel's array ----------------------------------------------------
+    @property
+    def t_s(self) -> float:
+        return float(self._s[S_T_S])
+
+    @t_s.setter
+    def t_s(self, value: float) -> None:
+        self._s[S_T_S] = value
+
+    @property
+    def w_e(self) -> float:
+        """Engine speed (rad/s)."""
+        return float(self._s[S_W_E])
+
+    @w_e.setter
+    def w_e(self, value: float) -> None:
+        self._s[S_W_E] = value
+
+    @property
+    def w_t(self) -> float:
+        """Turbine speed (rad/s)."""
+        return float(self._s[S_W_T])
+
+    @w_t.setter
+    def w_t(self, value: float) -> None:
+        self._s[S_W_T] = value
+
+    @property
+    def t_e(self) -> float:
+        """Engine torque after its lag (N m)."""
+        return float(self._s[S_T_E])
+
+    @t_e.setter
+    def t_e(self, value: float) -> None:
+        self._s[S_T_E] = value
+
+    @property
+    def locked(self) -> bool:
+        return bool(self._s[S_LOCKED])
+
+    @locked.setter
+    def locked(self, value: bool) -> None:
+        self._s[S_LOCKED] = 1.0 if value else 0.0
+
+    @property
+    def lock_events(self) -> int:
+        return int(self._s[S_LOCK_EVENTS])
+
+    @lock_events.setter
+    def lock_events(self, value: int) -> None:
+        self._s[S_LOCK_EVENTS] = value
+
+    @property
+    def pressure_bar(self) -> float:
+        """P_c held over the last step (bar)."""
+        return float(self._s[S_PRESSURE_BAR])
+
+    @pressure_bar.setter
+    def pressure_bar(self, value: float) -> None:
+        self._s[S_PRESSURE_BAR] = value
 
     def set_gear(self, gear: int) -> None:
         """Change the engaged gear (instantaneous shift; turbine speed follows the vehicle)."""
@@ -145,85 +239,19 @@ class Plant:
             self.w_e = self.w_t
         self.inputs.gear = gear
 
-    # -- one fixed step ---------------------------------------------------------------------------
-    def _slip_derivs(self, w_e, w_t, t_e, request, t_l_turbine, friction_nm, damping):
-        """Slipping-phase derivatives; ``friction_nm`` = capacity x the slip direction at the step start
-        (held over the step so RK4's stages never see the friction flip sign at zero slip)."""
-        t_p, t_t = self.parts.converter.torques(w_e, w_t)
-        t_c = damping * (w_e - w_t) + friction_nm
-        tau = self.params.engine.torque_lag_s
-        return ((t_e - t_p - t_c) / self.parts.i_e, (t_t + t_c - t_l_turbine) / self.parts.i_v,
-                (request - t_e) / tau)
-
-    def _hold_torque_nm(self, w, t_e, t_l_turbine):
-        """Clutch torque needed to keep w_e = w_t = w, and the common acceleration (rad/s^2)."""
-        t_p, t_t = self.parts.converter.torques(w, w)
-        i_e, i_v = self.parts.i_e, self.parts.i_v
-        accel = (t_e - t_p + t_t - t_l_turbine) / (i_e + i_v)
-        return t_e - t_p - i_e * accel, accel
+    def _steps(self, n_steps: int) -> None:
+        parts, actuator, u = self.parts, self.actuator, self.inputs
+        plant_steps(self._s, parts.constants, parts.converter.tables, parts.engine.full_load, actuator.x,
+                    actuator.constants, actuator.tables, actuator.sub_step_s, actuator.n_sub, float(u.duty_pct),
+                    float(u.throttle_pct), float(u.grade_pct), n_steps)
 
     def step(self) -> None:
         """Advance one ``step_s``: actuator first (P_c held over the step), then the mechanics."""
-        p = self.params
-        h = p.step_s
-        u = self.inputs
-        self.pressure_bar = p_c = self.actuator.step(self.t_s, u.duty_pct)
-        cap = clutch_capacity_nm(self.parts.k_c, p_c)
-        damping = effective_damping_nms_per_rad(p.clutch, p_c)
-        w_e, w_t, t_e = self.w_e, self.w_t, self.t_e
-        speed_mps = w_t / self.parts.ratio * p.vehicle.tire_radius_m
-        t_l_turbine = road_load_at_wheel_nm(p.vehicle, speed_mps, u.grade_pct) / self.parts.ratio
-        request = self.parts.engine.torque_request_nm(u.throttle_pct, w_e)
-        tau = p.engine.torque_lag_s
-        if self.locked:
-            hold, _ = self._hold_torque_nm(w_e, t_e, t_l_turbine)
-            if abs(hold) <= cap * p.clutch.static_friction_ratio:
-                # locked: one inertia I_e + I_v; RK4 on (w, T_e)
-                def f(w, te):
-                    return self._hold_torque_nm(w, te, t_l_turbine)[1], (request - te) / tau
-                k1 = f(w_e, t_e)
-                k2 = f(w_e + 0.5 * h * k1[0], t_e + 0.5 * h * k1[1])
-                k3 = f(w_e + 0.5 * h * k2[0], t_e + 0.5 * h * k2[1])
-                k4 = f(w_e + h * k3[0], t_e + h * k3[1])
-                w = w_e + h / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-                self.w_e = self.w_t = w
-                self.t_e = t_e + h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-                self.t_s += h
-                return
-            self.locked = False
-        d = self._slip_derivs
-        old_slip = w_e - w_t
-        if old_slip == 0.0:  # just broke away: slip in the direction of the torque the clutch could not hold
-            hold, _ = self._hold_torque_nm(w_e, t_e, t_l_turbine)
-            direction = 1.0 if hold > 0.0 else -1.0
-        else:
-            direction = 1.0 if old_slip > 0.0 else -1.0
-        cap = direction * cap
-        k1 = d(w_e, w_t, t_e, request, t_l_turbine, cap, damping)
-        k2 = d(w_e + 0.5 * h * k1[0], w_t + 0.5 * h * k1[1], t_e + 0.5 * h * k1[2], request, t_l_turbine, cap, damping)
-        k3 = d(w_e + 0.5 * h * k2[0], w_t + 0.5 * h * k2[1], t_e + 0.5 * h * k2[2], request, t_l_turbine, cap, damping)
-        k4 = d(w_e + h * k3[0], w_t + h * k3[1], t_e + h * k3[2], request, t_l_turbine, cap, damping)
-        new_w_e = w_e + h / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-        new_w_t = w_t + h / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-        self.t_e = t_e + h / 6.0 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-        new_slip = new_w_e - new_w_t
-        if new_slip * direction <= 0.0:
-            # slip reached zero inside the step: stick if the clutch can hold the common motion
-            i_e, i_v = self.parts.i_e, self.parts.i_v
-            w = (i_e * new_w_e + i_v * new_w_t) / (i_e + i_v)  # momentum-conserving lock-up
-            hold, _ = self._hold_torque_nm(w, self.t_e, t_l_turbine)
-            if abs(hold) <= abs(cap) * p.clutch.static_friction_ratio:
-                new_w_e = new_w_t = w
-                self.locked = True
-                self.lock_events += 1
-        self.w_e, self.w_t = new_w_e, new_w_t
-        self.t_s += h
+        self._steps(1)
 
     def advance(self, dt_s: float) -> None:
         """Integrate ``dt_s`` (a whole number of ``step_s``)."""
-        n = int(round(dt_s / self.params.step_s))
-        for _ in range(n):
-            self.step()
+        self._steps(int(round(dt_s / self.params.step_s)))
 
     def outputs(self) -> PlantOutputs:
         return PlantOutputs(self.t_s, self.w_e, self.w_t, self.t_e, self.pressure_bar, self.locked,

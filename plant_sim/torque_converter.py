@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .tables import interp_clamped
+from .kernels.mechanics import CONV_CAPACITY, CONV_SR, CONV_TORQUE_RATIO, RADPS_TO_RPM, converter_torques_nm
 
-RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
+__all__ = ["RADPS_TO_RPM", "TorqueConverter", "TorqueConverterParams"]
 LBFFT_TO_NM = 1.3558179483314004
 
 # Public demo data of an SAE-style converter (DESIGN.md §2): K in rpm/sqrt(lbf ft), TR dimensionless.
@@ -38,7 +38,8 @@ class TorqueConverterParams:
 
 
 class TorqueConverter:
-    """Pure function object: ``torques(w_e_radps, w_t_radps) -> (T_p_nm, T_t_nm)``."""
+    """Pure function object: ``torques(w_e_radps, w_t_radps) -> (T_p_nm, T_t_nm)``; ``tables`` the kernels'
+    3 x 22 float array (speed ratio, capacity 1/K^2, torque ratio; ``plant_sim.kernels.mechanics``)."""
 
     def __init__(self, p: TorqueConverterParams):
         k_nm = np.asarray(CAPACITY_K_RPM_PER_SQRT_LBFFT) / math.sqrt(LBFFT_TO_NM)
@@ -49,18 +50,11 @@ class TorqueConverter:
         self.torque_ratio = tuple(TORQUE_RATIO) + (1.0,)
         self.k_rpm_per_sqrt_nm = tuple(float(k) for k in k_nm)
         self.coast_factor = p.coast_factor
+        tables = np.empty((3, len(self.sr_grid)))
+        tables[CONV_SR], tables[CONV_CAPACITY], tables[CONV_TORQUE_RATIO] = (
+            self.sr_grid, self.capacity, self.torque_ratio)
+        tables.flags.writeable = False
+        self.tables = tables
 
     def torques(self, w_e_radps: float, w_t_radps: float) -> tuple[float, float]:
-        n_e = w_e_radps * RADPS_TO_RPM
-        n_t = w_t_radps * RADPS_TO_RPM
-        if n_e >= n_t:
-            if n_e <= 0.0:
-                return 0.0, 0.0
-            sr = n_t / n_e
-            t_p = interp_clamped(self.sr_grid, self.capacity, sr) * n_e * n_e
-            return t_p, interp_clamped(self.sr_grid, self.torque_ratio, sr) * t_p
-        if n_t <= 0.0:
-            return 0.0, 0.0
-        sr = n_e / n_t
-        t = -self.coast_factor * interp_clamped(self.sr_grid, self.capacity, sr) * n_t * n_t
-        return t, t
+        return converter_torques_nm(self.tables, float(self.coast_factor), float(w_e_radps), float(w_t_radps))

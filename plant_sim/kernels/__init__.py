@@ -1,0 +1,17 @@
+"""The plant's numeric core as numba kernels: plain float arrays and scalars in, no Python objects.
+
+One source for the compiled and the uncompiled plant: every function here is ``@njit(cache=True)`` and
+runs as plain Python under ``NUMBA_DISABLE_JIT=1`` (tests/test_plant_kernels.py checks both against the
+reference trajectories of the pure-Python plant). The parameter dataclasses are packed into arrays once
+(``actuator_physics.ACTUATOR_CONSTANTS``, ``mechanics.MECHANICS_CONSTANTS``); the classes in ``plant_sim``
+(``Plant``, ``ActuatorStepper``, ``TorqueConverter``, ``Engine``...) keep their interface and call these.
+
+- ``interpolation``: 1-D table lookups (clamped, uniform grid)
+- ``actuator_physics``: the actuator's constants layout, orifice law and derivatives
+- ``actuator_integrators``: ROS2 (averaged solenoid) and switching-PWM sub-steps, one plant step
+- ``mechanics``: converter, engine request, road load, clutch, and the RK4 step with stick/slip
+- ``plant_step``: actuator then mechanics, n steps in one call
+
+Compiled code is cached on disk (numba's ``__pycache__``); ``python -m plant_sim.warm_kernels`` compiles
+everything once (the Makefile's venv step runs it).
+"""
