@@ -49,6 +49,8 @@ tcu:
     engine_full_load_torque_nm: [60, 155, 130, 150, 160, 168, 175, 180, 183, 180, 174, 165, 150, 120]
     engine_drag_torque_nm: 25.0           # friction at the redline (coast), as a positive number
     engine_torque_margin_nm: 30.0         # beyond the curve and the drag: the estimate's error (10 N m) and lag
+    oil_temp_min_degC: -40.0              # PT_TransStatus.TransOilTemp: automatic transmission fluid's range
+    oil_temp_max_degC: 150.0
 
 controller:
   kp_bar_per_rpm: 0.004

@@ -10,6 +10,10 @@ are scored against) and ``BENCH_PressureSensor`` the pressure as the rig's trans
 (``plant_sim.pressure_sensor``, ``pressure_sensor.publish``); the TCU receives neither for its control or
 estimation. The transducer's lag follows the true pressure at every plant step; it never changes the plant.
 
+``PT_TransStatus`` carries the transmission oil (sump) temperature as a production ECU sends it, every
+``GenMsgCycleTime`` of the DBC (100 ms: every tenth period, from the first publish on): the actuator's
+``oil_temp_degC``, quantised by the signal (1 degC).
+
 ``PT_EngineTorque`` carries ``SolenoidCurrent`` (A): the coil current as a real TCU's driver stage measures it,
 the read-back of what the actuator really gets (the TCU checks its command against it). With the averaged
 coil (``pwm_ripple`` off) the coil state is already the PWM-period mean; with the switching coil the node
@@ -35,6 +39,7 @@ MSG_ENGINE_TORQUE = messages.ENGINE_TORQUE
 MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
 MSG_PRESSURE_SENSOR = messages.PRESSURE_SENSOR
 MSG_TCC_COMMAND = messages.TCC_COMMAND
+MSG_TRANS_STATUS = messages.TRANS_STATUS
 
 
 @dataclass(frozen=True)
@@ -89,6 +94,11 @@ class PlantNode:
         self.torque_sender = codec.sender(MSG_ENGINE_TORQUE)
         self.truth_sender = codec.sender(MSG_PRESSURE_TRUE)
         self.sensor_sender = codec.sender(MSG_PRESSURE_SENSOR)
+        self.trans_sender = codec.sender(MSG_TRANS_STATUS)
+        cycle_ms = codec.spec(MSG_TRANS_STATUS).cycle_time_ms or 0
+        # PT_TransStatus goes out every this many publishes (its DBC cycle over the node's period; at least 1)
+        self.trans_every = max(1, int(round(cycle_ms / 1000.0 / params.period_s)))
+        self.publishes = 0
         sensor = params.pressure_sensor
         self.sensor = (PressureSensor(sensor, plant.params.step_s, plant.pressure_bar)
                        if params.publish_bench_frame and sensor.publish else None)
@@ -119,7 +129,7 @@ class PlantNode:
     def saturated_signals(self) -> int:
         """Signal values sent clamped to their DBC range (or NaN sent as 0), over all this node's frames."""
         return (self.speeds_sender.saturated + self.torque_sender.saturated + self.truth_sender.saturated
-                + self.sensor_sender.saturated)
+                + self.sensor_sender.saturated + self.trans_sender.saturated)
 
     def _advance(self, dt_s: float) -> None:
         """Integrate ``dt_s`` (s); the transducer's lag, if it has one, follows every plant step."""
@@ -173,6 +183,9 @@ class PlantNode:
             "EngineTorqueEst": self.engine_torque_estimate_nm, "ThrottlePos": plant.inputs.throttle_pct,
             "Gear": plant.inputs.gear, "VehicleSpeed": max(out.vehicle_speed_mps, 0.0) * 3.6,
             "SolenoidCurrent": self.coil_sense.current_A(float(plant.actuator.x[0]))}, t_s)
+        if self.publishes % self.trans_every == 0:
+            self._send(self.trans_sender, {"TransOilTemp": plant.params.actuator.oil_temp_degC}, t_s)
+        self.publishes += 1
         if self.params.publish_bench_frame:
             self._send(self.truth_sender, {
                 "PressureTrue": out.pressure_bar,

@@ -6,6 +6,13 @@ named ones, ``tcu_emulator.estimator``), the sink its log rows go to (``signal_c
 stamp function for its frames' timestamps. It keeps no rows and knows nothing of the plant. The
 bench-only true-pressure frame is decoded for the log only: no estimator or controller ever sees it
 (``bench_pressure_bar`` is written to the log row and read nowhere else).
+
+The transmission oil temperature (``PT_TransStatus``, 100 ms) passes the per-frame E2E checks and plausibility
+like the other inputs; it is used while a frame is at most ``oil_temp_timeout_cycles`` old, else the TCU uses
+its model's reference temperature (``oil_temp_from_can`` 0 in the log). A scheduled predictor
+(``oil_temperature_schedule.ScheduledPredictor``) is scheduled by it, and so are the inverse static map and the
+estimators' start; with one, ``reference_predictor`` (the fixed reference model) runs beside it on the same
+duty for the log only (column ``pressure_ref_bar``).
 """
 from __future__ import annotations
 
@@ -30,6 +37,8 @@ MSG_SPEEDS = messages.SPEEDS
 MSG_ENGINE_TORQUE = messages.ENGINE_TORQUE
 MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
 MSG_TCC_COMMAND = messages.TCC_COMMAND
+MSG_TRANS_STATUS = messages.TRANS_STATUS
+REFERENCE = "ref"  # the log column pressure_ref_bar: the fixed reference predictor beside a scheduled one
 MSG_OBSERVER = messages.OBSERVER
 
 E2E_STATE_CODES = {name: i for i, name in enumerate(STATES)}  # 0 NODATA, 1 INIT, 2 VALID, 3 INVALID
@@ -40,6 +49,8 @@ SUPERVISED_MESSAGES = (MSG_SPEEDS, MSG_ENGINE_TORQUE)  # what control and estima
 class TcuParams:
     cycle_s: float = field(default=0.01, metadata={"min": 0.001, "max": 0.1})
     input_timeout_cycles: int = field(default=5, metadata={"min": 1, "max": 100})
+    # PT_TransStatus comes every 10 cycles: older than this, the model's reference oil temperature is used
+    oil_temp_timeout_cycles: int = field(default=30, metadata={"min": 1, "max": 1000})
     duty_min_pct: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0})
     duty_max_pct: float = field(default=100.0, metadata={"min": 0.0, "max": 100.0})
     e2e: E2ESupervisionParams = E2ESupervisionParams()
@@ -98,8 +109,10 @@ class CanInputs:
     gear: int = 0
     vehicle_speed_kph: float = 0.0
     solenoid_current_A: float = 0.0  # the driver stage's coil current read-back
+    oil_temp_degC: float = math.nan  # TransOilTemp of the newest accepted PT_TransStatus
     speeds_age_cycles: int = 10**6
     torque_age_cycles: int = 10**6
+    oil_temp_age_cycles: int = 10**6
 
 
 def frames_carry_node_time(t_s: float) -> float:
@@ -123,7 +136,8 @@ class TcuNode:
                  predictor, target_slip_rpm, signal_sink, estimators=(), duty_schedule=None,
                  initial_pressure_error_bar: float = 0.0, pressure_loop=None, model_kind: str = "hammerstein",
                  monitor=None, monitored: str | None = None, stamp=frames_carry_node_time,
-                 init_from_predictor: bool = True):
+                 init_from_predictor: bool = True, reference_predictor=None,
+                 reference_oil_temp_degC: float = 80.0):
         self.bus = bus
         self.params = params
         self.drivetrain = drivetrain
@@ -137,7 +151,10 @@ class TcuNode:
         # estimators that report a status (e.g. the adaptive one) get a column <name>_status
         self._status = tuple(i for i, e in enumerate(self.estimators)
                              if getattr(e, "reports_status", hasattr(e, "status")))
-        self.columns = column_names(names, [names[i] for i in self._status])  # checks the names
+        self.reference_predictor = reference_predictor  # log only: pressure_ref_bar
+        self.pressure_ref_bar = math.nan
+        self.columns = column_names(names + ((REFERENCE,) if reference_predictor is not None else ()),
+                                    [names[i] for i in self._status])  # checks the names
         # the estimates, one per estimator; a published one starts at what its frame signal carries (0)
         self.estimates_bar = [0.0 if name in PUBLISHED else math.nan for name in names]
         self._robust = names.index(ROBUST) if ROBUST in names else None
@@ -157,14 +174,18 @@ class TcuNode:
         self.stamp = stamp
         if actuator_model is None and duty_schedule is None:
             raise ValueError("the TCU needs an actuator model unless it only plays a duty schedule")
-        self.inverse_map = None if actuator_model is None else InverseStaticMap(
-            lambda duty: actuator_model.static_pressure_bar(duty, model_kind), params.duty_min_pct,
-            params.duty_max_pct)
+        # a scheduled predictor (oil temperature) has its own static curve; else the model's
+        self._schedule = getattr(predictor, "set_oil_temp_degC", None)
+        self.reference_oil_temp_degC = reference_oil_temp_degC
+        self.oil_temp_degC = reference_oil_temp_degC
+        self.oil_temp_from_can = False
+        self.inverse_map = None if actuator_model is None else self._build_inverse_map()
         self.inputs = CanInputs()
         # E2E-valid inputs no car can have are rejected (plausibility: an E2E ERROR); rates against the last accepted
         self.plausibility = InputPlausibility(params.plausibility, codec, len(drivetrain.cal.overall_ratio_by_gear),
                                               params.cycle_s, self.inputs)
-        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_PRESSURE_TRUE], sends=messages.TCU_SENDS,
+        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_TRANS_STATUS, MSG_PRESSURE_TRUE],
+                                       sends=messages.TCU_SENDS,
                                        plausibility=self.plausibility.problem)
         # AUTOSAR E2E supervision of the inputs the TCU acts on (the bench frame is log-only)
         self.e2e = {name: E2EStateMachine(params.e2e) for name in SUPERVISED_MESSAGES}
@@ -183,6 +204,25 @@ class TcuNode:
         self.pressure_pred_bar = 0.0
         self._append_row = signal_sink.append
         signal_sink.start(self.columns)  # last: a node that fails to build leaves no log behind
+
+    def static_pressure_bar(self, duty_pct: float) -> float:
+        """The TCU's model's steady-state pressure (bar) at a constant duty (%): the scheduled one's if scheduled."""
+        if self._schedule is not None:
+            return self.predictor.static_pressure_bar(duty_pct)
+        return self.model.static_pressure_bar(duty_pct, self.model_kind)
+
+    def _build_inverse_map(self) -> InverseStaticMap:
+        p = self.params
+        return InverseStaticMap(self.static_pressure_bar, p.duty_min_pct, p.duty_max_pct)
+
+    def _schedule_by_oil_temp(self) -> None:
+        """The oil temperature of this cycle: CAN's while fresh, else the reference; re-schedules the model."""
+        inputs = self.inputs
+        self.oil_temp_from_can = inputs.oil_temp_age_cycles <= self.params.oil_temp_timeout_cycles
+        self.oil_temp_degC = inputs.oil_temp_degC if self.oil_temp_from_can else self.reference_oil_temp_degC
+        schedule = self._schedule
+        if schedule is not None and schedule(self.oil_temp_degC) and self.inverse_map is not None:
+            self.inverse_map = self._build_inverse_map()  # once per 1 degC step of the signal
 
     @property
     def pressure_est_bar(self) -> float:
@@ -224,6 +264,9 @@ class TcuNode:
                 inputs.vehicle_speed_kph = values["VehicleSpeed"]
                 inputs.solenoid_current_A = values["SolenoidCurrent"]
                 inputs.torque_age_cycles = 0
+            elif name == MSG_TRANS_STATUS:
+                inputs.oil_temp_degC = values["TransOilTemp"]
+                inputs.oil_temp_age_cycles = 0
             else:  # MSG_PRESSURE_TRUE: bench sensor, for the log only
                 self.bench_pressure_bar = values["PressureTrue"]
 
@@ -244,7 +287,9 @@ class TcuNode:
         inputs = self.inputs
         inputs.speeds_age_cycles += 1
         inputs.torque_age_cycles += 1
+        inputs.oil_temp_age_cycles += 1
         self._drain_bus()
+        self._schedule_by_oil_temp()
         e2e_valid = True
         for name, machine in self.e2e.items():
             state = machine.check(self.receiver.take_status(name))
@@ -301,15 +346,19 @@ class TcuNode:
             # the predictor starts in the model's steady state at this duty; every estimator at the same
             # pressure (init_from_predictor; else at 0 bar), plus the scenario's initial error
             self.predictor.reset(None, duty)
+            if self.reference_predictor is not None:
+                self.reference_predictor.reset(None, duty)
             start = self.initial_pressure_error_bar
             if self.init_from_predictor:
-                start += self.model.static_pressure_bar(duty, self.model_kind)
+                start += self.static_pressure_bar(duty)
             for est in estimators:
                 est.reset(slip_radps, start)
             self.estimating = True
         status = ObserverStatus.INPUT_INVALID if not valid else ObserverStatus.VALID
         if self.estimating:
             self.pressure_pred_bar = self.predictor.step(duty)  # needs only the TCU's own duty
+            if self.reference_predictor is not None:
+                self.pressure_ref_bar = self.reference_predictor.step(duty)
             # the observers need slip, speeds and torque: while those are not E2E-VALID and fresh they hold
             # their estimate (published with ObserverStatus.INPUT_INVALID) and resume from it afterwards
             if valid and estimators:
@@ -337,10 +386,12 @@ class TcuNode:
                           demand, inputs.engine_speed_rpm, inputs.turbine_speed_rpm, inputs.engine_torque_est_nm,
                           inputs.vehicle_speed_kph, inputs.gear, self.mode, int(valid), int(late),
                           *[estimates[i] for i in self._log_only],
+                          *((self.pressure_ref_bar,) if self.reference_predictor is not None else ()),
                           *[estimators[i].status for i in self._status],
                           E2E_STATE_CODES[self.e2e[MSG_SPEEDS].state],
                           E2E_STATE_CODES[self.e2e[MSG_ENGINE_TORQUE].state],
                           monitor.ratio if monitor is not None else math.nan,
                           DIAG_STATE_CODES[monitor.state] if monitor is not None else -1,
-                          inputs.solenoid_current_A, int(command_lost)))
+                          inputs.solenoid_current_A, int(command_lost), self.oil_temp_degC,
+                          int(self.oil_temp_from_can)))
         self.k += 1

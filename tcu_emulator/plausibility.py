@@ -13,6 +13,8 @@ to its fail-safe as for corrupted frames):
   below 0);
 - consistency: SlipSpeed = EngineSpeed - TurbineSpeed within the three signals' CAN resolutions summed
   (0.1 + 0.25 + 0.25 = 0.6 rpm: each is rounded or truncated to its step when sent);
+- the transmission oil temperature (``PT_TransStatus``): inside ``oil_temp_min_degC`` .. ``oil_temp_max_degC``
+  (-40..150 degC: an automatic transmission fluid's operating range; the signal encodes up to 215 degC);
 - rate: the engine speed changes by at most ``engine_speed_rate_max_rpm_per_s`` times the time since the last
   accepted frame (the TCU's cycles, at least one), so a jump no engine can make is refused.
 
@@ -54,6 +56,9 @@ class InputPlausibilityLimits:
     engine_drag_torque_nm: float = field(default=25.0, metadata={"min": 0.0, "max": 500.0})
     # on the estimate, beyond the envelope: its error (observer.torque_error_max_nm, 10 N m) and the torque lag
     engine_torque_margin_nm: float = field(default=30.0, metadata={"min": 0.0, "max": 1000.0})
+    # the transmission oil (sump): cold start at -40 degC; above 150 degC the fluid is beyond its rating
+    oil_temp_min_degC: float = field(default=-40.0, metadata={"min": -40.0, "max": 215.0})
+    oil_temp_max_degC: float = field(default=150.0, metadata={"min": -40.0, "max": 215.0})
 
     def problems(self) -> list[str]:
         """What makes these limits unusable (empty if none)."""
@@ -62,6 +67,8 @@ class InputPlausibilityLimits:
             return ["engine_full_load_speed_rpm and engine_full_load_torque_nm need equal lengths, at least 2"]
         if any(b <= a for a, b in zip(speeds, speeds[1:])):
             return ["engine_full_load_speed_rpm must increase"]
+        if not self.oil_temp_min_degC < self.oil_temp_max_degC:
+            return ["oil_temp_min_degC must be below oil_temp_max_degC"]
         return []
 
 
@@ -77,7 +84,8 @@ class InputPlausibility:
         self.limits = limits
         self.n_gears = n_gears
         self.last = last
-        self._dbc = DbcRanges([codec.spec(messages.SPEEDS), codec.spec(messages.ENGINE_TORQUE)])
+        self._dbc = DbcRanges([codec.spec(messages.SPEEDS), codec.spec(messages.ENGINE_TORQUE),
+                               codec.spec(messages.TRANS_STATUS)])
         speeds = codec.spec(messages.SPEEDS).message
         self.slip_tolerance_rpm = sum(speeds.get_signal_by_name(s).scale
                                       for s in ("SlipSpeed", "EngineSpeed", "TurbineSpeed"))
@@ -102,6 +110,8 @@ class InputPlausibility:
             return self._dbc.problem(name, values) or self._speeds_problem(values)
         if name == messages.ENGINE_TORQUE:
             return self._dbc.problem(name, values) or self._torque_problem(values)
+        if name == messages.TRANS_STATUS:
+            return self._dbc.problem(name, values) or self._oil_temp_problem(values)
         return None  # the bench frame: logged only
 
     def _speeds_problem(self, values: dict) -> str | None:
@@ -119,6 +129,12 @@ class InputPlausibility:
         if abs(engine - last.engine_speed_rpm) > step_max:
             return (f"EngineSpeed {engine:g} rpm after {last.engine_speed_rpm:g} rpm {max(last.speeds_age_cycles, 1)} "
                     f"cycle(s) before: faster than {lim.engine_speed_rate_max_rpm_per_s:g} rpm/s")
+        return None
+
+    def _oil_temp_problem(self, values: dict) -> str | None:
+        lim, temp = self.limits, values["TransOilTemp"]
+        if not lim.oil_temp_min_degC <= temp <= lim.oil_temp_max_degC:
+            return f"TransOilTemp {temp:g} degC outside [{lim.oil_temp_min_degC:g}, {lim.oil_temp_max_degC:g}] degC"
         return None
 
     def _torque_problem(self, values: dict) -> str | None:

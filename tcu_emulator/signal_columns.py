@@ -69,6 +69,10 @@ TAIL = (
     Column("diag_state", "-", "actuator monitor: 0 PASSED, 1 PENDING, 2 CONFIRMED; -1 without a monitor"),
     Column("solenoid_current_A", "A", "coil current read-back from PT_EngineTorque (SolenoidCurrent)"),
     Column("command_loss", "0/1", "the read-back far below what the commands lead to: command not applied"),
+    Column("oil_temp_degC", "degC", "oil temperature the actuator model is scheduled by: TransOilTemp from "
+           "PT_TransStatus, or the model's reference temperature without a fresh plausible frame"),
+    Column("oil_temp_from_can", "0/1", "oil_temp_degC is from CAN (a plausible PT_TransStatus at most "
+           "tcu.oil_temp_timeout_cycles old); 0: the reference temperature"),
 )
 
 

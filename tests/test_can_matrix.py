@@ -23,7 +23,7 @@ def _val_tables_in_dbc_text() -> dict[str, dict[int, str]]:
 
 def test_every_message_name_is_a_dbc_message_and_every_dbc_message_has_a_name():
     assert sorted(messages.ALL) == sorted(m.name for m in DB.messages)
-    assert len(set(messages.ALL)) == len(messages.ALL) == 6
+    assert len(set(messages.ALL)) == len(messages.ALL) == 7
     assert sorted(messages.PLANT_SENDS + messages.TCU_SENDS) == sorted(messages.ALL)
     for name in messages.PLANT_SENDS:
         assert DB.get_message_by_name(name).senders == ["PLANT"]

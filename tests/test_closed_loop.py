@@ -26,7 +26,7 @@ CFG = load_bench_config()
 
 
 MESSAGES = ("PT_Speeds", "PT_EngineTorque", "TCU_TccCommand", "TCU_Observer", "BENCH_PressureTrue",
-            "BENCH_PressureSensor")
+            "BENCH_PressureSensor")  # every 10 ms; PT_TransStatus every 100 ms
 
 
 def _hil_run(out, *flags):
@@ -53,9 +53,9 @@ def _steady_slip_error(signals, t_from, t_to):
 
 
 def test_lockstep_run_directory_and_can_log(run_60s):
-    """README: 6000 cycles, 0 rejected frames, 36000 frames in can.blf, each of the 6 messages 6000 times, every
-    one with a valid E2E counter and CRC; 500 frames/s of 8 bytes and 100 of 4 bytes = 12.7 % - 15.4 % of
-    500 kbit/s."""
+    """README: 6000 cycles, 0 rejected frames, 36600 frames in can.blf, each of the 6 10-ms messages 6000 times and
+    PT_TransStatus 600 times, every one with a valid E2E counter and CRC; 500 frames/s of 8 bytes, 100 of 4 bytes
+    and 10 of 3 bytes = 12.8 % - 15.6 % of 500 kbit/s."""
     code, s, _, out = run_60s
     assert code == 0
     assert s["mode"] == "lockstep" and s["cycles"] == 6000
@@ -74,23 +74,29 @@ def test_lockstep_run_directory_and_can_log(run_60s):
             assert counter == (last_counter[m.name] + 1) % 16
         last_counter[m.name] = counter
         counts[m.name] = counts.get(m.name, 0) + 1
-    assert counts == {name: 6000 for name in MESSAGES} and len(frames) == 36000
+    assert counts == {**{name: 6000 for name in MESSAGES}, "PT_TransStatus": 600} and len(frames) == 36600
     # bus load: a standard data frame of n bytes is 1 + 11 + 3 + 4 + 8n + 15 + 1 + 2 + 7 + 3 = 47 + 8n bits (SOF,
     # ID, RTR/IDE/r0, DLC, data, CRC, delimiter, ACK, EOF, interframe space): 111 for 8 bytes, 79 for 4;
     # worst-case stuffing adds one bit per 4 of the 34 + 8n stuffed bits (SOF to CRC): 135 and 95 bits
     sizes = {len(m.data) for m in frames}
-    assert sizes == {8, 4} and not any(m.is_extended_id for m in frames)
+    assert sizes == {8, 4, 3} and not any(m.is_extended_id for m in frames)
     assert {db.get_message_by_frame_id(m.arbitration_id).name for m in frames if len(m.data) == 4} == {
         "BENCH_PressureSensor"}
     per_s = {n: sum(len(m.data) == n for m in frames) / s["duration_s"] for n in sizes}
-    assert per_s == {8: 500.0, 4: 100.0}
+    assert {db.get_message_by_frame_id(m.arbitration_id).name for m in frames if len(m.data) == 3} == {
+        "PT_TransStatus"}
+    assert per_s == {8: 500.0, 4: 100.0, 3: 10.0}
 
     def bits(n, stuffed):
         return 47 + 8 * n + ((34 + 8 * n - 1) // 4 if stuffed else 0)
 
-    assert sum(f * bits(n, False) for n, f in per_s.items()) / 500_000 == pytest.approx(0.127, abs=5e-4)
-    assert sum(f * bits(n, True) for n, f in per_s.items()) / 500_000 == pytest.approx(0.154, abs=5e-4)
+    assert sum(f * bits(n, False) for n, f in per_s.items()) / 500_000 == pytest.approx(0.128, abs=5e-4)
+    assert sum(f * bits(n, True) for n, f in per_s.items()) / 500_000 == pytest.approx(0.156, abs=5e-4)
     assert (bits(8, False), bits(8, True), bits(4, False), bits(4, True)) == (111, 135, 79, 95)
+    assert (bits(3, False), bits(3, True)) == (71, 85)
+    without_sensor = {8: 500.0, 3: 10.0}  # plant_node: pressure_sensor: publish: false
+    assert sum(f * bits(n, False) for n, f in without_sensor.items()) / 500_000 == pytest.approx(0.112, abs=5e-4)
+    assert sum(f * bits(n, True) for n, f in without_sensor.items()) / 500_000 == pytest.approx(0.137, abs=5e-4)
     header = (out / "signals.csv").read_text().splitlines()[0].split(",")
     assert header[:6] == ["t_s", "slip_rpm", "target_slip_rpm", "duty_pct", "pressure_true_bar",
                           "pressure_est_bar"]

@@ -109,7 +109,8 @@ def test_the_can_log_holds_the_wire_faulty_frames_included(tmp_path):
            if not check_profile2_crc(m.data, spec.data_ids[m.data[1] & 0x0F])]
     assert bad == [round(1.0 + 0.02 * i, 2) for i in range(10)]
     assert summary["faults_injected"] == {"TCU_TccCommand:corrupt_crc": 10, "TCU_TccCommand:drop": 30}
-    assert summary["frames"]["tx"] == 6 * 200 + 4 - 30  # 6 messages a cycle, the plant's first 4, minus drops
+    # 6 messages a cycle, PT_TransStatus every 10th, the plant's first 5, minus drops
+    assert summary["frames"]["tx"] == 6 * 200 + 20 + 5 - 30
 
 
 def test_every_n_affects_every_nth_frame_in_the_window():

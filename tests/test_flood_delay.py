@@ -41,14 +41,20 @@ def flood_run():
 def test_a_flood_at_the_bitrates_limit_gets_what_the_bench_leaves(flood_run):
     summary = flood_run.summary
     codec = Codec.from_dbc()
-    bench_bits_per_cycle = sum(frame_bits(spec.message.length) for spec in codec.specs.values())
+    every_cycle = [spec for spec in codec.specs.values() if spec.cycle_time_ms == 10]
+    trans = codec.spec("PT_TransStatus")  # every 10th cycle (100 ms)
+    bench_bits_per_cycle = sum(frame_bits(spec.message.length) for spec in every_cycle)
     cycles = int(round(summary["duration_s"] / CYCLE_S))
-    assert summary["frames"]["tx"] == len(codec.specs) * cycles + 4  # every message every cycle (+ the first publish)
+    # every 10 ms message every cycle, PT_TransStatus every 10th (+ the first publish of the plant's 5)
+    assert summary["frames"]["tx"] == len(every_cycle) * cycles + cycles // 10 + 5
     per_cycle = (500_000 * 10 // 1000 - bench_bits_per_cycle) // frame_bits(8)
     assert per_cycle == 31  # (5000 - 5 x 135 - 95) // 135
-    assert summary["faults_injected"] == {"FLOOD:flood": 100 * per_cycle}
+    per_trans_cycle = (500_000 * 10 // 1000 - bench_bits_per_cycle - frame_bits(trans.message.length)) // frame_bits(8)
+    assert per_trans_cycle == 30  # (5000 - 5 x 135 - 95 - 85) // 135: the 10 slots with a PT_TransStatus
+    flood_frames = 90 * per_cycle + 10 * per_trans_cycle
+    assert summary["faults_injected"] == {"FLOOD:flood": flood_frames}
     # both nodes saw every flood frame and ignored it as an unknown ID
-    assert summary["frames"]["ignored_by_reason"] == {"unknown_id": 2 * 100 * per_cycle, "extended_id": 0,
+    assert summary["frames"]["ignored_by_reason"] == {"unknown_id": 2 * flood_frames, "extended_id": 0,
                                                       "own_id": 0}
     assert summary["frames"]["rejected"] == 0 and summary["frames"]["lost"] == 0
     assert summary["e2e"]["failsafe_entries"] == 0
@@ -155,4 +161,4 @@ def test_the_bench_checks_expect_a_scenarios_own_flood(flood_run):
     assert all(why is None for why in checks.values()), checks
     # the same frames in a scenario without the flood are another sender's
     plain = dict(bench_checks(flood_run.summary, load_scenario("slip-steps")))
-    assert plain["no frame of another sender"].startswith("6200 frames on the bus that are not the bench's")
+    assert plain["no frame of another sender"].startswith("6180 frames on the bus that are not the bench's")  # 2 x 3090

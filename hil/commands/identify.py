@@ -34,6 +34,16 @@ lowers the validation simulation MSE by more than 1 %). Not with the staircase. 
 measured, it helps only while the duty does not dither: with any torque-estimate noise the slip
 controller's small fast duty reversals wash the valve's hysteresis out and the play model is worse
 (README, "Hysteresis").
+Oil temperature (``--oil-temps-degC 20,80,120``): the same experiment with the plant's oil at each temperature
+(``plant.actuator.oil_temp_degC``), each model written to ``DIR/oil_<T>degC/`` as a plain run writes it, and
+ONE model file ``DIR/model.yaml`` holding them all under ``oil_temperature_schedule`` (their residuals
+included), its top level the model at ``--reference-oil-temp-degC`` (80, the plant's default), so the file also
+loads as that model. With ``--schedule-phi best-map`` (the default) each temperature is identified twice, with
+``phi`` from the multisine and from the staircase (``--static-from-staircase``), and the point keeps the model
+whose static curve is closer to the plant's steady-state map over 45-90 % duty (``steady_state.mse`` of each
+model file; measured: the multisine at 80 and 120 degC, the staircase at 20 degC, where the slow, lightly damped
+cold valve gives the multisine fit a static curve 0.17 bar low at 75 %). The TCU schedules its predictor by the temperature on ``PT_TransStatus``
+(``tcu_emulator.oil_temperature_schedule``).
 Offline: ``--from-csv FILE`` (columns ``t_s, duty_pct, pressure_bar``) fits recorded data, e.g. from a real
 bench; its second half is the validation set (no staircase: one-experiment fit).
 """
@@ -41,9 +51,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import os
 
 import numpy as np
+import yaml
 
 from hil.core.bench_pressure import BenchPressureRecord
 from hil.core.config import load_bench_config
@@ -55,6 +67,7 @@ from hil.studies.actuator_check import steady_state_map
 from tcc_can import messages
 from tcc_can.codec import Codec
 from tcu_design import identification as ident
+from tcu_emulator.actuator_model import actuator_from_dict
 
 MODEL_FILE = "model.yaml"
 DATA_FILE = "identification_data.csv"
@@ -118,8 +131,70 @@ def with_pwm_ripple(cfg, on: bool):
     return dataclasses.replace(cfg, plant=dataclasses.replace(cfg.plant, actuator=actuator))
 
 
+def with_oil_temp(cfg, oil_temp_degC: float):
+    """``cfg`` with the plant actuator's oil at ``oil_temp_degC`` (degC)."""
+    actuator = dataclasses.replace(cfg.plant.actuator, oil_temp_degC=oil_temp_degC)
+    return dataclasses.replace(cfg, plant=dataclasses.replace(cfg.plant, actuator=actuator))
+
+
+def oil_temps(text: str) -> tuple[float, ...]:
+    """``--oil-temps-degC``: 1-3 comma-separated finite temperatures (degC), increasing."""
+    try:
+        temps = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected temperatures in degC separated by commas, got {text!r}") from None
+    if not 1 <= len(temps) <= 3 or not all(math.isfinite(t) for t in temps) or any(
+            b <= a for a, b in zip(temps, temps[1:])):
+        raise argparse.ArgumentTypeError(f"expected 1 to 3 finite increasing temperatures, got {text!r}")
+    return temps
+
+
 def run_identify(args) -> int:
     cfg = load_bench_config(args.config)
+    temps = args.oil_temps_degC
+    if not temps:
+        return identify_once(args, cfg, args.out)
+    if args.from_csv:
+        raise ValueError("--oil-temps-degC runs the bus experiment at each temperature; a CSV holds one")
+    reference = args.reference_oil_temp_degC
+    if reference not in temps:
+        raise ValueError(f"--reference-oil-temp-degC {reference:g} must be one of --oil-temps-degC "
+                         f"({', '.join(f'{t:g}' for t in temps)})")
+    choices = {"multisine": (False,), "staircase": (True,), "best-map": (False, True)}[args.schedule_phi]
+    points = []
+    for temp in temps:
+        candidates = []
+        for staircase in choices:
+            out = os.path.join(args.out, f"oil_{temp:g}degC" + ("_staircase" if staircase else ""))
+            print(f"-- oil at {temp:g} degC{', phi from the staircase' if staircase else ''} -> {out}")
+            identify_once(argparse.Namespace(**{**vars(args), "static_from_staircase": staircase}),
+                          with_oil_temp(cfg, temp), out)
+            with open(os.path.join(out, MODEL_FILE), encoding="utf-8") as fh:
+                candidates.append(yaml.safe_load(fh))
+        best = min(candidates, key=map_mse_45_90)
+        best.setdefault("source", {})["oil_temp_degC"] = temp
+        points.append((temp, best))
+    path = ident.write_scheduled_model_yaml(points, reference, os.path.join(args.out, MODEL_FILE))
+    print(f"scheduled model (oil_temperature_schedule, reference {reference:g} degC) written to {path}")
+    print(f"{'oil degC':>8} {'Hammerstein one-step MSE fit / val.':>38} {'free-run val.':>14} {'f_n Hz':>7} {'zeta':>6} "
+          f"{'map MSE 45-90 %':>16}  phi from")
+    for temp, model in points:
+        fit, val, ham = model["metrics"]["fit"], model["metrics"]["validation"], model["hammerstein"]
+        print(f"{temp:8g} {fit['mse_hammerstein']:>24.5f} / {val['mse_hammerstein']:.5f} "
+              f"{val['sim_mse_hammerstein']:>14.5f} {ham['natural_frequency_hz']:7.2f} {ham['damping']:6.3f} "
+              f"{map_mse_45_90(model):16.4f}  {ham.get('phi_source', 'multisine')}")
+    return 0
+
+
+def map_mse_45_90(model: dict) -> float:
+    """A model file's Hammerstein static curve against the plant's steady-state map over 45-90 % duty (bar^2)."""
+    steady, actuator = model["steady_state"], actuator_from_dict(model)
+    pairs = [(d, p) for d, p in zip(steady["map_duty_pct"], steady["map_pressure_bar"]) if 45.0 <= d <= 90.0]
+    return float(np.mean([(actuator.static_pressure_bar(d) - p) ** 2 for d, p in pairs]))
+
+
+def identify_once(args, cfg, out: str) -> int:
+    """One identification experiment (or a CSV) with ``cfg``; the model and its data written to ``out``."""
     sensor = args.sensor
     ripple = (sensor == "rig") if args.pwm_ripple is None else bool(args.pwm_ripple)
     if args.from_csv and (args.pwm_ripple is not None or sensor != "rig"):
@@ -128,7 +203,6 @@ def run_identify(args) -> int:
                                                       and cfg.plant_node.pressure_sensor.publish):
         raise ValueError("--sensor rig needs the plant's BENCH_PressureSensor frame "
                          "(plant_node.pressure_sensor.publish: true); or use --sensor none")
-    out = args.out
     os.makedirs(out, exist_ok=True)
     notes: list[str] = []
     center = args.offset if args.center is None else args.center
@@ -368,6 +442,15 @@ def add_subparser(subparsers) -> None:
                    help="largest play (duty hysteresis) half-width tried for the Hammerstein model "
                         "(%% duty; default 0: none, the paper's Eq. 3; e.g. 4)")
     p.add_argument("--play-step-pct", type=float, default=0.25, help="play half-width grid step (%% duty)")
+    p.add_argument("--oil-temps-degC", type=oil_temps, default=None, metavar="T1,T2,T3",
+                   help="identify at each oil temperature (degC, 1-3, e.g. 20,80,120) and write one model file "
+                        "scheduled by oil temperature (oil_temperature_schedule)")
+    p.add_argument("--schedule-phi", choices=("best-map", "multisine", "staircase"), default="best-map",
+                   help="with --oil-temps-degC: phi of each point from the multisine, from the staircase, or "
+                        "(best-map, default) whichever static curve is closer to the plant's map over 45-90 %%")
+    p.add_argument("--reference-oil-temp-degC", type=float, default=80.0,
+                   help="the schedule's reference temperature (one of --oil-temps-degC; the top-level model, the "
+                        "TCU's fallback without a temperature frame; default 80, the plant's default)")
     p.set_defaults(func=run_identify)
 
 

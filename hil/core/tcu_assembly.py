@@ -16,6 +16,12 @@ from tcu_emulator.actuator_model import IdentifiedActuator, Predictor, load_actu
 from tcu_emulator.controller import PressureLoop, SlipController
 from tcu_emulator.drivetrain_model import DrivetrainModel
 from tcu_emulator.node import TcuNode, frames_carry_node_time
+from tcu_emulator.oil_temperature_schedule import (
+    DEFAULT_REFERENCE_OIL_TEMP_DEGC,
+    OilTemperatureSchedule,
+    ScheduledPredictor,
+    load_oil_temperature_schedule,
+)
 from tcu_emulator.signal_columns import KALMAN
 
 
@@ -25,6 +31,14 @@ def load_tcu_actuator_model(cfg: TcuSideConfig) -> IdentifiedActuator:
     except FileNotFoundError:
         raise ConfigError(f"{cfg.actuator_model_file}: actuator model file not found "
                           "(run 'hil identify --out DIR' and point actuator_model_file at DIR/model.yaml)") from None
+
+
+def load_tcu_oil_temperature_schedule(cfg: TcuSideConfig) -> OilTemperatureSchedule | None:
+    """The model file's oil-temperature schedule (``oil_temperature_schedule``), None if it has none."""
+    try:
+        return load_oil_temperature_schedule(cfg.actuator_model_file)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 DesignEstimators = Callable[[TcuSideConfig, IdentifiedActuator | None], EstimatorDesigns]
@@ -44,14 +58,18 @@ def estimator_designs(cfg: TcuSideConfig, model: IdentifiedActuator | None, desi
 
 def build_tcu_node(cfg: TcuSideConfig, scenario: Scenario, bus, codec, signal_sink, stamp=frames_carry_node_time,
                    duty_schedule=None, model: IdentifiedActuator | None = None, estimators=None,
-                   observer_design_file: str | None = None, design: DesignEstimators | None = None) -> TcuNode:
+                   observer_design_file: str | None = None, design: DesignEstimators | None = None,
+                   schedule: OilTemperatureSchedule | None = None) -> TcuNode:
     """The TCU node on ``bus`` (the bench's, with any fault-injecting or logging wrapper already on it), its rows
     going to ``signal_sink``, its frames stamped by ``stamp``. ``estimators=None`` builds the robust, Luenberger
     and Kalman estimators (one design per gear, read from ``observer_design_file`` or the config's
     ``observer.design_file``, else made by ``design``: :func:`estimator_designs`); ``()`` runs without them
-    (predictor only); else a list of named estimators (``tcu_emulator.estimator``)."""
+    (predictor only); else a list of named estimators (``tcu_emulator.estimator``). The model file's
+    ``oil_temperature_schedule`` (or ``schedule``, beside a given ``model``) makes the predictor a scheduled one,
+    with the file's top-level model as the fixed reference predictor beside it (``pressure_ref_bar``)."""
     if model is None and duty_schedule is None:
         model = load_tcu_actuator_model(cfg)
+        schedule = load_tcu_oil_temperature_schedule(cfg)
     drivetrain = DrivetrainModel(cfg.calibration)
     if model is not None and abs(model.sample_time_s - cfg.tcu.cycle_s) > 1e-9:
         raise ConfigError(f"{cfg.actuator_model_file}: sample_time_s {model.sample_time_s} s differs from the "
@@ -67,10 +85,17 @@ def build_tcu_node(cfg: TcuSideConfig, scenario: Scenario, bus, codec, signal_si
     monitor = None
     if kalman is not None and hasattr(kalman, "disturbance_radps2") and cfg.diagnosis.enabled:
         monitor = build_monitor(cfg, (designs or estimator_designs(cfg, model, design_file, design)).observers)
+    predictor = reference = None
+    if model is not None:
+        predictor = Predictor(model, cfg.observer.model)
+        if schedule is not None:
+            predictor, reference = ScheduledPredictor(schedule, model, cfg.observer.model), predictor
     return TcuNode(bus, codec, cfg.tcu, drivetrain, model, SlipController(cfg.controller),
-                   Predictor(model, cfg.observer.model) if model is not None else None, scenario.target_slip(),
+                   predictor, scenario.target_slip(),
                    signal_sink, estimators=estimators, duty_schedule=duty_schedule,
                    initial_pressure_error_bar=scenario.tcu.initial_pressure_error_bar,
                    pressure_loop=PressureLoop(cfg.controller) if cfg.controller.cascade else None,
                    model_kind=cfg.observer.model, monitor=monitor, monitored=KALMAN if monitor else None,
-                   stamp=stamp, init_from_predictor=cfg.observer.init_from_predictor)
+                   stamp=stamp, init_from_predictor=cfg.observer.init_from_predictor, reference_predictor=reference,
+                   reference_oil_temp_degC=(DEFAULT_REFERENCE_OIL_TEMP_DEGC if schedule is None
+                                            else schedule.reference_oil_temp_degC))

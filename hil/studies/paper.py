@@ -28,6 +28,9 @@ PAPER_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "pa
                    "paper-hils", "actuator-hot-oil", "actuator-cold-oil", "actuator-unit-spread")
 SETTLE_S = metrics.SETTLE_S
 REFERENCE_ESTIMATOR = "pred"  # the pure predictor: every ratio_to_reference is against its MSE
+# beside a predictor scheduled by oil temperature the TCU runs the fixed reference model as "ref"
+# (pressure_ref_bar): then the ratios are against that one, so a better model never moves the denominator
+SCHEDULED_REFERENCE_ESTIMATOR = "ref"
 # study.json's per-scenario keys of the first estimators (kept as they were): name -> key suffix
 STUDY_NAMES = (("est", "observer"), ("luen", "luenberger"), ("pred", "predictor"), ("kf", "kalman"))
 
@@ -39,7 +42,8 @@ def estimator_metrics(summary: dict) -> dict:
     def fig(name: str, key: str):
         return (figures.get(name) or {}).get(key)
 
-    reference_mse = fig(REFERENCE_ESTIMATOR, "mse_bar2")
+    reference = SCHEDULED_REFERENCE_ESTIMATOR if SCHEDULED_REFERENCE_ESTIMATOR in figures else REFERENCE_ESTIMATOR
+    reference_mse = fig(reference, "mse_bar2")
     estimators = {name: {"mse_bar2": f["mse_bar2"], "rms_bar": f["rms_bar"], "within_0p1": f["within_0p1"],
                          "ratio_to_reference": metrics.ratio(f["mse_bar2"], reference_mse),
                          "max_abs_bar": f["max_abs_bar"], "convergence_s": f["convergence_s"],
@@ -79,7 +83,8 @@ def run_paper(args) -> int:
     study: dict = {"scenarios": results, "settle_s": SETTLE_S,
              "window": "samples with valid inputs and a finite true pressure, from settle_s after the estimation "
                        "starts (its first such sample); convergence from the estimation start (hil.core.metrics)",
-             "reference_predictor": {"estimator": REFERENCE_ESTIMATOR, "column": "pressure_pred_bar",
+             "reference_predictor": {"estimator": _reference_estimator(results),
+                                     "column": f"pressure_{_reference_estimator(results)}_bar",
                                      "model_file": os.path.basename(cfg.actuator_model_file),
                                      "model": cfg.observer.model},
              "paper": {"ratio_observer_predictor_combined": 0.63,
@@ -94,6 +99,12 @@ def run_paper(args) -> int:
     else:
         print(plot_skipped(plot_path))
     return 0 if all(study["acceptance"].values()) else 1  # 1: the study ran but missed its targets
+
+
+def _reference_estimator(results: dict) -> str:
+    """The estimator the study's ratios are against: ``ref`` where the TCU's predictor is scheduled, else ``pred``."""
+    scheduled = any(SCHEDULED_REFERENCE_ESTIMATOR in m.get("estimators", {}) for m in results.values())
+    return SCHEDULED_REFERENCE_ESTIMATOR if scheduled else REFERENCE_ESTIMATOR
 
 
 DEFAULT_ESTIMATOR = "est"  # what TCU_Observer's PressureEst carries (the paper's robust observer)

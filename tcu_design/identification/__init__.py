@@ -38,6 +38,7 @@ from tcu_design.identification.pipeline import (
     result_to_dict,
     steady_state_comparison,
     write_model_yaml,
+    write_scheduled_model_yaml,
 )
 from tcu_design.identification.reduction import (
     ReducedModel,
@@ -105,5 +106,6 @@ __all__ = [
     "metrics_on",
     "result_to_dict",
     "write_model_yaml",
+    "write_scheduled_model_yaml",
     "actuator_from_result",
 ]

@@ -7,7 +7,7 @@ without a file.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +27,7 @@ from tcu_emulator.actuator_model import (
     IdentifiedActuator,
     actuator_from_dict,
 )
+from tcu_emulator.oil_temperature_schedule import SCHEDULE_KEY, schedule_from_dict
 
 
 @dataclass(frozen=True, eq=False)
@@ -329,6 +330,33 @@ def write_model_yaml(
     p.parent.mkdir(parents=True, exist_ok=True)
     text = yaml.dump(data, Dumper=_ModelDumper, sort_keys=False, default_flow_style=False, width=110)
     p.write_text(text, encoding="utf-8")
+    return p
+
+
+def write_scheduled_model_yaml(
+    points: Sequence[tuple[float, Mapping[str, Any]]], reference_oil_temp_degC: float, path: str | Path
+) -> Path:
+    """One model file scheduled by oil temperature (``tcu_emulator.oil_temperature_schedule``): ``points`` are
+    ``(oil_temp_degC, model mapping)`` (a model file's content each, residuals in ``metrics``), increasing; the
+    top level is the point at ``reference_oil_temp_degC`` (one of them), so the file also loads as that model.
+    Validated by the loaders before it is written."""
+    by_temp = {float(t): dict(m) for t, m in points}
+    if float(reference_oil_temp_degC) not in by_temp:
+        raise ValueError(f"the reference oil temperature {reference_oil_temp_degC:g} degC is not one of the "
+                         f"identified ones ({', '.join(f'{t:g}' for t in by_temp)})")
+    data = dict(by_temp[float(reference_oil_temp_degC)])
+    data[SCHEDULE_KEY] = {
+        "reference_oil_temp_degC": float(reference_oil_temp_degC),
+        "rule": "every point's predictor runs on the duty; the prediction is their outputs interpolated linearly "
+                "in oil temperature between the neighbouring points, clamped at the ends",
+        "points": [{"oil_temp_degC": t, **{k: v for k, v in m.items() if k != "conventions"}}
+                   for t, m in sorted(by_temp.items())]}
+    p = Path(path)
+    actuator_from_dict(data, source=str(p))
+    schedule_from_dict(data, source=str(p))
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(yaml.dump(data, Dumper=_ModelDumper, sort_keys=False, default_flow_style=False, width=110),
+                 encoding="utf-8")
     return p
 
 
