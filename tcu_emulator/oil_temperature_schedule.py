@@ -71,7 +71,8 @@ def schedule_from_dict(data: Any, source: str = "<memory>") -> OilTemperatureSch
     reference = node.get("reference_oil_temp_degC")
     if isinstance(reference, bool) or not isinstance(reference, (int, float)) or not math.isfinite(reference):
         raise ValueError(f"{source}: key '{SCHEDULE_KEY}.reference_oil_temp_degC' must be a finite number")
-    temps, models = [], []
+    temps: list[float] = []
+    models: list[IdentifiedActuator] = []
     for k, point in enumerate(node["points"]):
         key = f"{SCHEDULE_KEY}.points[{k}]"
         temp = point.get("oil_temp_degC") if isinstance(point, Mapping) else None

@@ -85,11 +85,14 @@ def build_tcu_node(cfg: TcuSideConfig, scenario: Scenario, bus, codec, signal_si
     monitor = None
     if kalman is not None and hasattr(kalman, "disturbance_radps2") and cfg.diagnosis.enabled:
         monitor = build_monitor(cfg, (designs or estimator_designs(cfg, model, design_file, design)).observers)
-    predictor = reference = None
+    predictor: Predictor | ScheduledPredictor | None = None
+    reference: Predictor | None = None
     if model is not None:
-        predictor = Predictor(model, cfg.observer.model)
-        if schedule is not None:
-            predictor, reference = ScheduledPredictor(schedule, model, cfg.observer.model), predictor
+        if schedule is None:
+            predictor = Predictor(model, cfg.observer.model)
+        else:  # the fixed reference model runs beside the scheduled one, for the log
+            predictor = ScheduledPredictor(schedule, model, cfg.observer.model)
+            reference = Predictor(model, cfg.observer.model)
     return TcuNode(bus, codec, cfg.tcu, drivetrain, model, SlipController(cfg.controller),
                    predictor, scenario.target_slip(),
                    signal_sink, estimators=estimators, duty_schedule=duty_schedule,
