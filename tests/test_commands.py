@@ -2,6 +2,7 @@
 tests/test_actuator.py, which reads its actuator.json)."""
 import csv
 import json
+import math
 import subprocess
 import sys
 import time
@@ -11,6 +12,7 @@ import pytest
 import yaml
 
 from hil.cli import main
+from hil.commands.bench import HEADLINE_KEYS, headline
 from tcu_emulator.observer_records import ObserverDesign
 
 
@@ -159,3 +161,16 @@ def test_bench_quick_writes_its_figures(tmp_path):
     for key in ("plant_step_1ms_us", "actuator_step_1ms_us", "tcu_cycle_us", "frame_encode_check_decode_us"):
         s = data["components"][key]
         assert 0.0 < s["min"] <= s["median"] <= s["max"] and s["n"] == 3
+    # every headline figure is there and finite; positive where it must be (a speed, a throughput, a compute time, a
+    # start-up); a |period deviation| p99 may round to 0 µs and the deadline-miss ratio is 0 on a quiet machine,
+    # so those are only >= 0 (the ratio at most 1)
+    for key in HEADLINE_KEYS:
+        value = headline(data, key)
+        assert isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value), key
+    for key in ("lockstep_speed_x", "batch_vehicle_s_per_s", "tcu_compute_us.p99", "plant_compute_us.p99",
+                "startup_to_first_frame_s", "lockstep_start_to_exit_s.median"):
+        assert headline(data, key) > 0, key
+    for key in ("rt_period_dev_us.p99", "floor_period_dev_us.p99", "rt_to_floor_p99_ratio"):
+        assert headline(data, key) >= 0, key
+    assert 0 <= data["rt_deadline_miss_ratio"] <= 1
+    assert data["realtime"]["cycles"] > 0 and data["floor"]["cycles"] > 0

@@ -239,7 +239,16 @@ def _draw(rng: np.random.Generator, cfg, spread_rng: np.random.Generator | None 
     return draw
 
 
-def _one_draw(job):
+def montecarlo_jobs(cfg, config_path: str | None, scenario_name: str, duration_s: float, draws: int, seed: int,
+                    actuator_spread: bool = False) -> list[tuple]:
+    """The Monte Carlo study's runs, one per car (``run_draw``'s argument), drawn from ``seed`` in order."""
+    rng = np.random.default_rng(seed)
+    spread_rng = np.random.default_rng([seed, 1]) if actuator_spread else None  # its own stream (see _draw)
+    return [(config_path, scenario_name, duration_s, _draw(rng, cfg, spread_rng)) for _ in range(draws)]
+
+
+def run_draw(job) -> dict:
+    """One car of the Monte Carlo study in lockstep: its draw and the estimators' RMS (top level: it is pickled)."""
     config_path, scenario_name, duration_s, draw = job
 
     cfg = load_bench_config(config_path)
@@ -260,11 +269,9 @@ def _one_draw(job):
 
 def run_montecarlo(args) -> int:
     cfg = load_bench_config(args.config)
-    rng = np.random.default_rng(args.seed)
     spread = bool(getattr(args, "actuator_spread", False))
-    spread_rng = np.random.default_rng([args.seed, 1]) if spread else None  # its own stream (see _draw)
-    jobs = [(args.config, args.scenario, args.duration, _draw(rng, cfg, spread_rng)) for _ in range(args.draws)]
-    draws, _ = map_runs(_one_draw, jobs, args.jobs, scheduler=getattr(args, "scheduler", None))
+    jobs = montecarlo_jobs(cfg, args.config, args.scenario, args.duration, args.draws, args.seed, spread)
+    draws, _ = map_runs(run_draw, jobs, args.jobs, scheduler=getattr(args, "scheduler", None))
     summary = {}
     for key in ("rms_observer", "rms_luenberger", "rms_predictor", "rms_kalman"):
         x = np.asarray([d[key] for d in draws if d[key] is not None], dtype=float)
