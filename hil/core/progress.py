@@ -37,9 +37,11 @@ class Progress:
         self.start_s = time_fn()
         self.done = 0
         self._last_print_s: float | None = None
+        self._printed_done = -1  # the count the last printed line showed
         self._width = 0
 
     def _print(self, final: bool = False) -> None:
+        self._printed_done = self.done
         line = format_progress(self.label, self.done, self.total, self.time_fn() - self.start_s)
         if self.tty:
             self.stream.write("\r" + line + " " * max(0, self._width - len(line)) + ("\n" if final else ""))
@@ -63,8 +65,12 @@ class Progress:
         """The final line (it stays on screen), if a line was printed before (silent work stays silent)."""
         if self.quiet:
             return
-        if self._last_print_s is not None:
+        if self._last_print_s is None:
+            return
+        if self.tty:
             self._print(final=True)
+        elif self._printed_done != self.done:  # a log line already showing the end is not repeated
+            self._print()
 
     def __enter__(self) -> Progress:
         return self

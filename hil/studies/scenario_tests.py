@@ -13,6 +13,7 @@ from hil.core.checks import bench_checks, evaluate
 from hil.core.config import SCENARIO_DIR, ConfigError
 from hil.core.faults import check_faults
 from hil.core.plant_assembly import scenario_plant_params
+from hil.core.progress import Progress
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
 from tcc_can.codec import Codec
@@ -46,7 +47,9 @@ def junit_xml(results: list[dict], suite_name: str = "hil test-scenarios") -> ET
     return ET.ElementTree(suites)
 
 
-def run_scenario_tests(cfg, names: list[str], out_dir: str) -> list[dict]:
+def run_scenario_tests(cfg, names: list[str], out_dir: str, quiet: bool = False) -> list[dict]:
+    """Run each scenario in lockstep and check it; one result dict per scenario. Progress (weighted by the
+    scenarios' simulated seconds) on stderr unless ``quiet``."""
     scenarios = [load_scenario(n) for n in names]  # every file, variation and fault checks out before any run
     codec = Codec.from_dbc()
     seen: dict[str, str] = {}
@@ -58,6 +61,8 @@ def run_scenario_tests(cfg, names: list[str], out_dir: str) -> list[dict]:
         scenario_plant_params(cfg, scenario)
         check_faults(scenario, codec)
     results = []
+    progress = Progress(int(round(sum(s.duration_s for s in scenarios))), "test-scenarios (simulated s)",
+                        quiet=quiet, delay_s=2.0)
     for scenario in scenarios:
         run_dir = os.path.join(out_dir, scenario.name)
         start = time.perf_counter()
@@ -66,12 +71,15 @@ def run_scenario_tests(cfg, names: list[str], out_dir: str) -> list[dict]:
         except Exception as exc:  # a run that broke is a test error, the others still run and report
             results.append({"scenario": scenario.name, "failures": [], "passed": [], "run_dir": run_dir,
                             "error": f"{type(exc).__name__}: {exc}", "time_s": time.perf_counter() - start})
+            progress.advance(int(round(scenario.duration_s)))
             continue
         outcomes = bench_checks(summary, scenario) + [(c.describe(), evaluate(c, summary)) for c in scenario.checks]
         failures = [message for _, message in outcomes if message]
         passed = [name for name, message in outcomes if not message]
         results.append({"scenario": scenario.name, "failures": failures, "passed": passed, "run_dir": run_dir,
                         "time_s": time.perf_counter() - start})
+        progress.advance(int(round(scenario.duration_s)))
+    progress.close()
     return results
 
 
