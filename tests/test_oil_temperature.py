@@ -160,3 +160,21 @@ def test_on_a_hot_oil_plant_the_scheduled_predictor_beats_the_unscheduled_one():
     default = _lockstep_pressure_errors(None, "initial-error")
     assert nominal["pred"]["mse_bar2"] == nominal["ref"]["mse_bar2"] == default["pred"]["mse_bar2"]
     assert nominal["est"]["mse_bar2"] == default["est"]["mse_bar2"]
+
+
+def test_hil_identify_writes_one_file_with_a_model_per_oil_temperature(tmp_path, scheduled):
+    """``hil identify --sensor none --oil-temps-degC 80,120 --schedule-phi multisine``: one model file, its points
+    the 80 and 120 degC models of configs/actuator_model_scheduled.yaml (both from the multisine there), residuals
+    per point; the top level the 80 degC one."""
+    from hil.cli import main
+
+    assert main(["identify", "--sensor", "none", "--oil-temps-degC", "80,120", "--schedule-phi", "multisine",
+                 "--out", str(tmp_path)]) == 0
+    path = str(tmp_path / "model.yaml")
+    schedule = load_oil_temperature_schedule(path)
+    assert schedule.temps_degC == (80.0, 120.0) and schedule.reference_oil_temp_degC == 80.0
+    shipped = scheduled[1]
+    for got, want in zip(schedule.models, shipped.models[1:]):
+        assert got.hammerstein_poly == want.hammerstein_poly and got.hammerstein_a == want.hammerstein_a
+        assert got.metrics["validation"]["mse_hammerstein"] == want.metrics["validation"]["mse_hammerstein"]
+    assert load_actuator_model(path).hammerstein_b == shipped.models[1].hammerstein_b
