@@ -31,6 +31,7 @@ COMMANDS = {
     "run": "run", "plant": "plant", "tcu": "tcu", "plant-check": "plant_check", "identify": "identify",
     "design-observer": "design_observer", "study": "study", "replay": "replay",
     "test-scenarios": "test_scenarios", "bench": "bench", "report": "report", "batch": "batch",
+    "control": "control",
 }
 
 

@@ -10,6 +10,9 @@ are scored against) and ``BENCH_PressureSensor`` the pressure as the rig's trans
 (``plant_sim.pressure_sensor``, ``pressure_sensor.publish``); the TCU receives neither for its control or
 estimation. The transducer's lag follows the true pressure at every plant step; it never changes the plant.
 
+``BENCH_Control`` (``tcc_can.bench_control``: a script, a panel, the dashboard) overrides the environment's
+throttle, grade and gear while its override bits are set; the scenario's profile resumes when they clear.
+
 ``PT_TransStatus`` carries the transmission oil (sump) temperature as a production ECU sends it, every
 ``GenMsgCycleTime`` of the DBC (100 ms: every tenth period, from the first publish on): the actuator's
 ``oil_temp_degC``, quantised by the signal (1 degC).
@@ -27,6 +30,7 @@ from dataclasses import dataclass, field
 import can
 
 from tcc_can import messages
+from tcc_can.bench_control import ControlOverrides
 from tcc_can.enums import TccMode
 from tcc_can.plausibility import DbcRanges
 
@@ -40,6 +44,7 @@ MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
 MSG_PRESSURE_SENSOR = messages.PRESSURE_SENSOR
 MSG_TCC_COMMAND = messages.TCC_COMMAND
 MSG_TRANS_STATUS = messages.TRANS_STATUS
+MSG_BENCH_CONTROL = messages.BENCH_CONTROL
 
 
 @dataclass(frozen=True)
@@ -88,8 +93,11 @@ class PlantNode:
         self.params = params
         self.stamp = stamp  # stamp(t_s): timestamp (s) of a frame sent at node time t_s (s)
         # a command outside the DBC (duty beyond 0-100 %, a mode not in TccMode's table) is rejected (plausibility)
-        self.receiver = codec.receiver([MSG_TCC_COMMAND], sends=messages.PLANT_SENDS,
-                                       plausibility=DbcRanges([codec.spec(MSG_TCC_COMMAND)]).problem)
+        # BENCH_Control (a script, a panel, the dashboard) overrides throttle, grade and gear while in force
+        self.receiver = codec.receiver([MSG_TCC_COMMAND, MSG_BENCH_CONTROL], sends=messages.PLANT_SENDS,
+                                       plausibility=DbcRanges([codec.spec(MSG_TCC_COMMAND),
+                                                               codec.spec(MSG_BENCH_CONTROL)]).problem)
+        self.overrides = ControlOverrides()
         self.speeds_sender = codec.sender(MSG_SPEEDS)
         self.torque_sender = codec.sender(MSG_ENGINE_TORQUE)
         self.truth_sender = codec.sender(MSG_PRESSURE_TRUE)
@@ -117,7 +125,10 @@ class PlantNode:
             decoded = self.receiver.decode(msg)
             if decoded is None:
                 continue
-            _, values = decoded
+            name, values = decoded
+            if name == MSG_BENCH_CONTROL:
+                self.overrides.take(values)
+                continue
             mode = int(values["TccMode"])
             self.plant.inputs.duty_pct = 0.0 if mode == TccMode.OPEN else float(values["TccDuty"])
             self.last_command_s = t_s
@@ -164,9 +175,10 @@ class PlantNode:
         if t_s - self.last_command_s > self.params.command_timeout_s:
             plant.inputs.duty_pct = 0.0
         throttle, grade, gear = self.environment(t_s)
-        plant.inputs.throttle_pct = throttle
-        plant.inputs.grade_pct = grade
-        plant.set_gear(gear)
+        overrides = self.overrides
+        plant.inputs.throttle_pct = overrides.value("throttle_pct", throttle)
+        plant.inputs.grade_pct = overrides.value("grade_pct", grade)
+        plant.set_gear(int(overrides.value("gear", gear)) or gear)  # an override's gear 0 means none
         self._advance(self.params.period_s)
         if publish:
             self.publish(t_s + self.params.period_s)

@@ -208,6 +208,7 @@ class FrameReceiver:
     (a step > 1 counts its missing frames as lost), a step of 0 is a repeated frame, a larger step a wrong
     sequence (a gap or a jump: the counter cannot tell, so nothing is counted lost). A gap of 15 or 16
     frames reads as a repeat or as nothing; the E2E state machine and the input timeout catch those.
+    Messages without a cycle time (event-triggered) get the CRC check only.
 
     Only standard (11-bit) frames are ours: an extended frame is ignored (``extended_id``) whatever its ID,
     so is an 11-bit ID outside ``known_ids`` (the DBC's; ``unknown_id``) or one of ``own_ids`` (what this
@@ -220,6 +221,9 @@ class FrameReceiver:
                  plausibility=None):
         self._by_id = {spec.frame_id: spec for spec in specs}
         self._known_ids = frozenset(self._by_id if known_ids is None else known_ids) | frozenset(self._by_id)
+        # event-triggered messages (no cycle time in the DBC, e.g. BENCH_Control): their senders come and go,
+        # so the counter is not supervised for sequence (the CRC over the counter's data ID still is)
+        self._event_ids = frozenset(spec.frame_id for spec in specs if not spec.cycle_time_ms)
         self._own_ids = frozenset(own_ids)
         self._last_counter: dict[int, int] = {}
         self._status: dict[str, str] = {}  # newest check status per message since take_status()
@@ -278,7 +282,7 @@ class FrameReceiver:
                 self._reject(REJECT_CRC)
                 return None
             last = self._last_counter.get(spec.frame_id)
-            if last is not None:
+            if last is not None and spec.frame_id not in self._event_ids:  # event messages: CRC only
                 delta = (counter - last) % COUNTER_MODULO
                 if delta == 0:
                     self._reject(REJECT_COUNTER_REPEAT)

@@ -13,7 +13,9 @@ TCC_COMMAND = "TCU_TccCommand"  # TCU -> plant: duty, mode, target slip
 OBSERVER = "TCU_Observer"  # TCU -> bench: the estimates
 PRESSURE_TRUE = "BENCH_PressureTrue"  # plant -> bench: the true pressure (for scoring; never for control)
 PRESSURE_SENSOR = "BENCH_PressureSensor"  # plant -> bench: the pressure as the rig's transducer gives it
+BENCH_CONTROL = "BENCH_Control"  # bench/script/panel -> plant and TCU: live overrides (tcc_can.bench_control)
 
-ALL = (SPEEDS, ENGINE_TORQUE, TRANS_STATUS, TCC_COMMAND, OBSERVER, PRESSURE_TRUE, PRESSURE_SENSOR)
+ALL = (SPEEDS, ENGINE_TORQUE, TRANS_STATUS, TCC_COMMAND, OBSERVER, PRESSURE_TRUE, PRESSURE_SENSOR, BENCH_CONTROL)
 PLANT_SENDS = (SPEEDS, ENGINE_TORQUE, TRANS_STATUS, PRESSURE_TRUE, PRESSURE_SENSOR)
 TCU_SENDS = (TCC_COMMAND, OBSERVER)
+BENCH_SENDS = (BENCH_CONTROL,)

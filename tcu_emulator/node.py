@@ -23,6 +23,7 @@ from typing import Any
 import can
 
 from tcc_can import messages
+from tcc_can.bench_control import ControlOverrides
 from tcc_can.e2e import STATES, VALID, E2EStateMachine, E2ESupervisionParams
 from tcc_can.enums import ObserverStatus, TccMode
 from tcu_emulator.command_plausibility import CommandPlausibility, CommandPlausibilityParams
@@ -38,6 +39,7 @@ MSG_ENGINE_TORQUE = messages.ENGINE_TORQUE
 MSG_PRESSURE_TRUE = messages.PRESSURE_TRUE
 MSG_TCC_COMMAND = messages.TCC_COMMAND
 MSG_TRANS_STATUS = messages.TRANS_STATUS
+MSG_BENCH_CONTROL = messages.BENCH_CONTROL
 REFERENCE = "ref"  # the log column pressure_ref_bar: the fixed reference predictor beside a scheduled one
 MSG_OBSERVER = messages.OBSERVER
 
@@ -184,7 +186,9 @@ class TcuNode:
         # E2E-valid inputs no car can have are rejected (plausibility: an E2E ERROR); rates against the last accepted
         self.plausibility = InputPlausibility(params.plausibility, codec, len(drivetrain.cal.overall_ratio_by_gear),
                                               params.cycle_s, self.inputs)
-        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_TRANS_STATUS, MSG_PRESSURE_TRUE],
+        self.overrides = ControlOverrides()  # BENCH_Control: the target slip while one is in force
+        self.receiver = codec.receiver([MSG_SPEEDS, MSG_ENGINE_TORQUE, MSG_TRANS_STATUS, MSG_PRESSURE_TRUE,
+                                        MSG_BENCH_CONTROL],
                                        sends=messages.TCU_SENDS,
                                        plausibility=self.plausibility.problem)
         # AUTOSAR E2E supervision of the inputs the TCU acts on (the bench frame is log-only)
@@ -267,6 +271,8 @@ class TcuNode:
             elif name == MSG_TRANS_STATUS:
                 inputs.oil_temp_degC = values["TransOilTemp"]
                 inputs.oil_temp_age_cycles = 0
+            elif name == MSG_BENCH_CONTROL:
+                self.overrides.take(values)
             else:  # MSG_PRESSURE_TRUE: bench sensor, for the log only
                 self.bench_pressure_bar = values["PressureTrue"]
 
@@ -301,7 +307,7 @@ class TcuNode:
             self.failsafe_entries += 1
         self._was_valid = valid
         command_lost = self.command_check.check(inputs.solenoid_current_A)
-        target = self.target_slip_rpm(t_s)
+        target = self.overrides.value("target_slip_rpm", self.target_slip_rpm(t_s))
         w_e = inputs.engine_speed_rpm * RADPS_PER_RPM
         w_t = inputs.turbine_speed_rpm * RADPS_PER_RPM
         slip_radps = inputs.slip_rpm * RADPS_PER_RPM
@@ -393,5 +399,5 @@ class TcuNode:
                           monitor.ratio if monitor is not None else math.nan,
                           DIAG_STATE_CODES[monitor.state] if monitor is not None else -1,
                           inputs.solenoid_current_A, int(command_lost), self.oil_temp_degC,
-                          int(self.oil_temp_from_can)))
+                          int(self.oil_temp_from_can), self.overrides.mask))
         self.k += 1

@@ -85,7 +85,7 @@ class InputPlausibility:
         self.n_gears = n_gears
         self.last = last
         self._dbc = DbcRanges([codec.spec(messages.SPEEDS), codec.spec(messages.ENGINE_TORQUE),
-                               codec.spec(messages.TRANS_STATUS)])
+                               codec.spec(messages.TRANS_STATUS), codec.spec(messages.BENCH_CONTROL)])
         speeds = codec.spec(messages.SPEEDS).message
         self.slip_tolerance_rpm = sum(speeds.get_signal_by_name(s).scale
                                       for s in ("SlipSpeed", "EngineSpeed", "TurbineSpeed"))
@@ -112,6 +112,8 @@ class InputPlausibility:
             return self._dbc.problem(name, values) or self._torque_problem(values)
         if name == messages.TRANS_STATUS:
             return self._dbc.problem(name, values) or self._oil_temp_problem(values)
+        if name == messages.BENCH_CONTROL:  # an override must be a value the DBC allows (a target slip in range)
+            return self._dbc.problem(name, values)
         return None  # the bench frame: logged only
 
     def _speeds_problem(self, values: dict) -> str | None:

@@ -47,7 +47,7 @@ def estimate_column(name: str) -> str:
 HEAD = (
     Column("t_s", "s", "node time of the cycle"),
     Column("slip_rpm", "rpm", "clutch slip from PT_Speeds (engine minus turbine speed)"),
-    Column("target_slip_rpm", "rpm", "the scenario's target slip"),
+    Column("target_slip_rpm", "rpm", "the target slip in force: the scenario's, or BENCH_Control's override"),
     Column("duty_pct", "%", "solenoid duty commanded (TccDuty)"),
     Column("pressure_true_bar", "bar", "bench truth from BENCH_PressureTrue (logged, never used); empty if none"),
 )
@@ -73,6 +73,8 @@ TAIL = (
            "PT_TransStatus, or the model's reference temperature without a fresh plausible frame"),
     Column("oil_temp_from_can", "0/1", "oil_temp_degC is from CAN (a plausible PT_TransStatus at most "
            "tcu.oil_temp_timeout_cycles old); 0: the reference temperature"),
+    Column("control_overrides", "-", "BENCH_Control's override mask in force: 1 target slip, 2 throttle, 4 grade, "
+           "8 gear (the plant takes the last three); 0: the scenario's profiles"),
 )
 
 

@@ -23,12 +23,30 @@ def _val_tables_in_dbc_text() -> dict[str, dict[int, str]]:
 
 def test_every_message_name_is_a_dbc_message_and_every_dbc_message_has_a_name():
     assert sorted(messages.ALL) == sorted(m.name for m in DB.messages)
-    assert len(set(messages.ALL)) == len(messages.ALL) == 7
-    assert sorted(messages.PLANT_SENDS + messages.TCU_SENDS) == sorted(messages.ALL)
+    assert len(set(messages.ALL)) == len(messages.ALL) == 8
+    assert sorted(messages.PLANT_SENDS + messages.TCU_SENDS + messages.BENCH_SENDS) == sorted(messages.ALL)
     for name in messages.PLANT_SENDS:
         assert DB.get_message_by_name(name).senders == ["PLANT"]
     for name in messages.TCU_SENDS:
         assert DB.get_message_by_name(name).senders == ["TCU"]
+    for name in messages.BENCH_SENDS:
+        assert DB.get_message_by_name(name).senders == ["BENCH"]
+
+
+def test_the_control_frame_is_event_triggered_and_checked_by_crc_only():
+    """BENCH_Control has no cycle time: a receiver checks its CRC but not its counter's sequence (its senders
+    come and go); a corrupted one is still rejected."""
+    message = DB.get_message_by_name(messages.BENCH_CONTROL)
+    assert message.cycle_time in (None, 0) and message.senders == ["BENCH"]
+    codec = Codec(DB)
+    sender, receiver = codec.sender(messages.BENCH_CONTROL), codec.receiver([messages.BENCH_CONTROL])
+    values = {"ControlOverrides": 1, "ControlTargetSlip": 90.0}
+    first = sender.build(values)
+    sender.counter = 9  # another sender, later: a counter jump of 8 (a sequence error for a cyclic message)
+    assert receiver.decode(first) is not None and receiver.decode(sender.build(values)) is not None
+    bad = sender.build(values)
+    bad.data[0] ^= 0x5A
+    assert receiver.decode(bad) is None and receiver.stats.rejected_by_reason == {"crc": 1}
 
 
 def test_the_sensed_pressure_frame_is_for_the_bench_alone():

@@ -100,7 +100,7 @@ def _verdict_cantools(spec, data, last_counter):
     counter = data[1] & 0x0F
     if not check_profile2_crc(data, spec.data_ids[counter]):
         return REJECT_CRC
-    if last_counter is not None:
+    if last_counter is not None and spec.message.cycle_time:  # an event message (BENCH_Control): CRC only
         delta = (counter - last_counter) % 16
         if delta == 0:
             return REJECT_COUNTER_REPEAT

@@ -27,9 +27,9 @@ HEADER = ("t_s,slip_rpm,target_slip_rpm,duty_pct,pressure_true_bar,pressure_est_
 
 def test_the_columns_of_the_three_estimators_are_the_header_users_read():
     # columns are only ever added at the end (issue 11: the solenoid current read-back, command loss; issue 10:
-    # the oil temperature from PT_TransStatus)
+    # the oil temperature from PT_TransStatus; issue 13: BENCH_Control's override mask)
     assert ",".join(column_names(["est", "luen", "kf"])) == (HEADER + ",solenoid_current_A,command_loss"
-                                                             ",oil_temp_degC,oil_temp_from_can")
+                                                             ",oil_temp_degC,oil_temp_from_can,control_overrides")
     assert all(c.unit for c in signal_columns(["est", "luen", "kf"]))
 
 
@@ -94,9 +94,9 @@ def test_an_added_estimator_gets_its_column_and_changes_no_other(tmp_path):
     estimators = build_observers(CFG, design_estimators(CFG, load_tcu_actuator_model(CFG))) + [_ZeroEstimator()]
     more = run_lockstep(CFG, scenario, str(tmp_path), estimators=estimators)
     on_disk = read_signals_csv(str(tmp_path / "signals.csv"))
-    # after the log-only estimates, before the status codes (adaptive_status) and the tail (8 columns)
-    assert list(more.signals) == list(on_disk) == list(plain.signals)[:-9] + ["pressure_zero_bar"] + \
-        list(plain.signals)[-9:]
+    # after the log-only estimates, before the status codes (adaptive_status) and the tail (9 columns)
+    assert list(more.signals) == list(on_disk) == list(plain.signals)[:-10] + ["pressure_zero_bar"] + \
+        list(plain.signals)[-10:]
     started = on_disk["inputs_valid"] > 0
     assert (on_disk["pressure_zero_bar"][started] == 0.0).all()
     for name, values in plain.signals.items():  # the file holds 6 significant digits

@@ -14,6 +14,7 @@ import math
 import os
 from dataclasses import dataclass, field
 
+from hil.core.bench_control import controls_from_list
 from hil.core.checks import checks_from_list
 from hil.core.config_loader import SCENARIO_DIR, ConfigError, build, read_yaml
 from hil.core.faults import faults_from_list
@@ -102,6 +103,7 @@ class Scenario:
     node_faults: tuple = ()  # hil.core.node_faults.NodeFault entries: nodes killed (real-time runs only)
     floods: tuple = ()  # hil.core.flood.Flood entries: a foreign sender's frames on the bench's bus
     checks: tuple = ()  # hil.scenario_checks.Check entries: pass/fail criteria on summary.json
+    controls: tuple = ()  # ((at_s, tcc_can.bench_control.ControlRequest), ...): scripted BENCH_Control (lockstep)
     tcu: TcuScenarioOptions = TcuScenarioOptions()
     source: str = "<defaults>"
 
@@ -137,9 +139,11 @@ def scenario_from_mapping(data: dict, source: str) -> Scenario:
     node_faults = node_faults_from_list(fault_list, source)
     floods = floods_from_list(fault_list, source)
     checks = checks_from_list(data.pop("checks", None), source)
+    controls = controls_from_list(data.pop("control", None), source)
     scenario = build(Scenario, data, source)
     return Scenario(**{**scenario.__dict__, **profiles, "plant": plant, "variations": tuple(variations),
-                       "faults": faults, "node_faults": node_faults, "floods": floods, "checks": checks, "source": source})
+                       "faults": faults, "node_faults": node_faults, "floods": floods, "checks": checks, "controls": controls,
+                       "source": source})
 
 
 def load_scenario(name_or_path: str) -> Scenario:

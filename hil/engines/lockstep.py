@@ -17,6 +17,7 @@ import can
 import numpy as np
 
 from hil.core import recorder
+from hil.core.bench_control import ControlScript
 from hil.core.bus import LockstepChannel, open_bus
 from hil.core.config import BenchConfig, BusConfig
 from hil.core.cycle_telemetry import CycleTelemetry
@@ -82,6 +83,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
     # a flood is a third client on the channel: it sees the cycle's bench frames, fills what is left of the slot
     flood = FloodSender(open_handle(), scenario.floods, codec.bitrate(), cfg.tcu.cycle_s) \
         if scenario.floods else None
+    # scripted BENCH_Control overrides (the scenario's control: list): another client, like a panel
+    control = ControlScript(open_handle(), codec, scenario.controls) if scenario.controls else None
     try:
         clock = SimClock(0.0)
         node_params = cfg.plant_node if plant_bench_frame is None else dataclasses.replace(
@@ -109,6 +112,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
                 plant_compute.worked(tcu_done_s, time.perf_counter())
                 if flood is not None:
                     flood.slot(t)
+                if control is not None:
+                    control.slot(t)
                 clock.advance(period)
         except KeyboardInterrupt:  # keep what was computed: write the run directory, then report
             interrupted = True
@@ -120,6 +125,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
         tcu_bus.shutdown()
         if flood is not None:
             flood.shutdown()
+        if control is not None:
+            control.shutdown()
     # the figures are the file's when there is one, as hil report's
     signals = sink.signals() if isinstance(sink, SignalStore) else recorder.read_signals_csv(sink.path)
     task_timing = {"period_us": period_statistics_us(scheduler.period_histogram),

@@ -241,6 +241,9 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
         if fault.node == "server" and server is None:
             raise ConfigError(f"{scenario.source}: faults[{fault.index}].node: server: this run has no bus server of "
                               "its own to kill (--bus remote starts one)")
+    if scenario.controls:  # a lockstep run's third client; in real time a script or panel sends them
+        raise ConfigError(f"{scenario.source}: control: scripted overrides run in lockstep (--lockstep); in real "
+                          "time send them with 'hil control' (or the dashboard) while the bench runs")
     os.makedirs(out_dir, exist_ok=True)
     design_path = os.path.join(out_dir, "observer_design.yaml")
     write_tcu_design_file(cfg, load_tcu_actuator_model, design_path)  # from the design cache where it can
