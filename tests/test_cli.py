@@ -1,10 +1,11 @@
 """The command line: exit codes, one-line errors without traceback, the run-directory contract."""
+import argparse
 import json
 
 import numpy as np
 import pytest
 
-from hil.cli import main
+from hil.cli import build_parser, main
 from hil.commands.common import print_summary
 from hil.core.recorder import read_signals_csv
 
@@ -84,3 +85,15 @@ def test_the_console_summary_says_interrupted(tmp_path, capsys):
     print_summary(summary, "OUT")
     out = capsys.readouterr().out
     assert "status interrupted" in out and "interrupted after 50 cycles: what ran until then is kept in OUT/" in out
+
+
+def test_every_flag_of_every_command_has_help_text():
+    def undocumented(parser, path):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    yield from undocumented(sub, f"{path} {name}")
+            elif not action.help and not isinstance(action, argparse._HelpAction):
+                yield f"{path} {'/'.join(action.option_strings) or action.dest}"
+
+    assert list(undocumented(build_parser(), "hil")) == []

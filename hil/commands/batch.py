@@ -166,7 +166,7 @@ def run_batch_cmd(args) -> int:
 def add_subparser(subparsers) -> None:
     p = subparsers.add_parser("batch", help="a grid of lockstep runs from a plan, in parallel -> batch.json, batch.csv")
     p.add_argument("plan", help="plan YAML: scenarios and optional variations / configs axes")
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True, help="directory for batch.json, batch.csv and the runs")
     p.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run on this dask.distributed scheduler's workers (extra [dask]) instead of --jobs here")

@@ -210,5 +210,5 @@ def add_subparser(subparsers) -> None:
     p = subparsers.add_parser("bench", help="how fast the bench runs here: lockstep, batch, real time, start-up")
     p.add_argument("--quick", action="store_true", help="fewer, shorter repeats (~25 s instead of ~2 min here)")
     p.add_argument("--json", metavar="FILE", help="write the figures as JSON")
-    p.add_argument("--config")
+    p.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
     p.set_defaults(func=run_bench_cmd)

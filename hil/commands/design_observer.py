@@ -40,7 +40,7 @@ def run_design(args) -> int:
 
 def add_subparser(subparsers) -> None:
     p = subparsers.add_parser("design-observer", help="design the robust observer (paper Sec. 4)")
-    p.add_argument("--config")
+    p.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
     p.add_argument("--model", help="identified model file (default: the config's actuator_model_file)")
     p.add_argument("--out", default=".", help="directory for observer.yaml")
     p.set_defaults(func=run_design)

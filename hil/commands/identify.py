@@ -415,15 +415,15 @@ def add_subparser(subparsers) -> None:
     p = subparsers.add_parser("identify", help="identify the actuator model (paper Sec. 3) -> model.yaml")
     p.add_argument("--out", required=True, help="output directory (model.yaml, data, plots)")
     p.add_argument("--from-csv", help="fit recorded data (columns t_s, duty_pct, pressure_bar) instead")
-    p.add_argument("--config")
-    p.add_argument("--scenario", default="identification")
+    p.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
+    p.add_argument("--scenario", default="identification", help="the excitation run's scenario (name or file)")
     p.add_argument("--sensor", choices=SENSORS, default="rig",
                    help="measured pressure: rig = BENCH_PressureSensor, the transducer of plant_node.pressure_sensor "
                         "(default); none = the truth, BENCH_PressureTrue (how configs/actuator_model.yaml was made)")
     p.add_argument("--pwm-ripple", action=argparse.BooleanOptionalAction, default=None,
                    help="the plant's PWM ripple during the experiment (default: on with --sensor rig, off with none)")
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--samples", type=int, default=1024)
+    p.add_argument("--seed", type=int, default=1, help="seed of the excitation and the sensor noise")
+    p.add_argument("--samples", type=int, default=1024, help="multisine period length, samples of 10 ms")
     p.add_argument("--amplitude", type=float, default=30.0, help="multisine peak deviation from its centre (%% duty)")
     p.add_argument("--offset", type=float, default=60.0, help="model duty offset u_off (%%)")
     p.add_argument("--center", type=float, default=65.0,

@@ -53,6 +53,6 @@ def run_plant_check(args) -> int:
 def add_subparser(subparsers) -> None:
     p = subparsers.add_parser("plant-check", help="measure the actuator: map, hysteresis, step response")
     p.add_argument("--out", required=True, help="directory for actuator.json and actuator.png")
-    p.add_argument("--config")
+    p.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
     p.add_argument("--variation", action="append", help="apply a named plant variation (repeatable)")
     p.set_defaults(func=run_plant_check)

@@ -36,5 +36,5 @@ def add_subparser(subparsers) -> None:
     p.add_argument("--scenarios", nargs="+", metavar="NAME", help="scenario names or files (default: all)")
     p.add_argument("--junit", metavar="FILE", help="write a JUnit XML report")
     p.add_argument("--out", help="directory for the run directories (default runs/<timestamp>-scenarios)")
-    p.add_argument("--config")
+    p.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
     p.set_defaults(func=run_test_scenarios_cmd)
