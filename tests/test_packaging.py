@@ -71,6 +71,12 @@ def test_wheel_holds_every_module_of_every_package(wheel_names):
     assert not {n for n in wheel_names if n.startswith(("tests/", "dbc/", "configs/", "tools/"))}
 
 
+def test_wheel_holds_the_dashboard_page_and_the_vendored_uplot(wheel_names):
+    web = {f"hil/web/{name}" for name in _repository_files("hil/web", (".html", ".js", ".css", ".LICENSE", ".md"))}
+    assert {"hil/web/index.html", "hil/web/dashboard.js", "hil/web/uPlot.iife.min.js", "hil/web/uPlot.LICENSE"} <= web
+    assert sorted(web - wheel_names) == []
+
+
 def test_data_is_found_as_package_data():
     assert Path(codec.DEFAULT_DBC_PATH).read_bytes() == (ROOT / "dbc" / "tcc_hil.dbc").read_bytes()
     assert Path(config_loader.DEFAULT_CONFIG_PATH).name == "default.yaml"

@@ -34,9 +34,10 @@ from hil.core.bus import (
 )
 from hil.core.checks import evaluate
 from hil.core.config import load_bench_config
+from hil.core.dashboard import bench_dashboard
 from hil.core.report_files import write_report
 from hil.core.run_report import SUMMARY_FILE
-from hil.core.status_line import live_status
+from hil.core.status_line import WATCHABLE_INTERFACES, live_status
 from hil.core.summary import CHECKS_KEY, STATUS_FAILED
 from hil.engines.lockstep import run_lockstep
 from hil.engines.two_process import run_two_processes
@@ -51,6 +52,9 @@ def cmd_run(args) -> int:
 
 def _run(args, cfg, scenario, out: str) -> int:
     if args.lockstep:
+        if args.dashboard:  # a lockstep run is over in seconds, in one process: nothing live to watch or steer
+            raise UsageError("--dashboard shows a real-time run live; --lockstep runs faster than real time in one "
+                             "process (watch its result with 'hil report OUT'); drop one of them")
         if args.bus not in (None, "virtual") or getattr(args, "interface", None):
             raise UsageError("--lockstep runs both nodes on the in-process lockstep bus (or with --bus virtual "
                              "python-can's virtual buses); drop --bus/-i")
@@ -62,6 +66,10 @@ def _run(args, cfg, scenario, out: str) -> int:
         if bus_cfg.interface == "virtual":
             raise UsageError("python-can 'virtual' is in-process only: two processes cannot share it "
                              "(no bus given: use --lockstep, --bus remote, --bus vcan0 or -i/-c/-b)")
+        if args.dashboard and bus_cfg.interface not in WATCHABLE_INTERFACES:
+            raise UsageError(f"--dashboard listens on the bus with a handle of its own: not on interface "
+                             f"{bus_cfg.interface} (its driver may give a channel to one handle only); "
+                             f"use --bus remote or SocketCAN")
         if bus_cfg.interface == "socketcan":
             ok, why = socketcan_available()
             if not ok:
@@ -75,7 +83,8 @@ def _run(args, cfg, scenario, out: str) -> int:
                 bus_cfg = replace(bus_cfg, remote_url=server.url)
                 print(f"bus: python-can-remote server on {server.url}"
                       + (" (clients need the token)" if bus_cfg.remote_token else ""), flush=True)
-                with live_status(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, enabled=not args.quiet):
+                with live_status(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, enabled=not args.quiet) as monitor, \
+                        bench_dashboard(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, monitor, enabled=args.dashboard):
                     summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg),
                                                 args.config, args.scenario, scenario.duration_s, out, server=server)
         else:  # SocketCAN, another interface, or a python-can-remote server that runs already (-i remote -c URL)
@@ -86,7 +95,8 @@ def _run(args, cfg, scenario, out: str) -> int:
             if bus_cfg.interface == "remote":
                 check_remote_server(bus_cfg)
                 print(f"bus: joining the python-can-remote server on {bus_cfg.remote_url}", flush=True)
-            with live_status(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, enabled=not args.quiet):
+            with live_status(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, enabled=not args.quiet) as monitor, \
+                    bench_dashboard(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, monitor, enabled=args.dashboard):
                 summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg), args.config,
                                             args.scenario, scenario.duration_s, out)
         summary.setdefault("bus", bus_label(bus_cfg))
@@ -119,6 +129,8 @@ def add_subparser(sub) -> None:
                                                          "run directory at the end (as 'hil report OUT')")
     p.add_argument("--quiet", action="store_true", help="no live status line during a real-time run (it is "
                                                         "drawn by a passive listener on the bus, outside the nodes)")
+    p.add_argument("--dashboard", action="store_true", help="serve a live dashboard of the real-time run on "
+                   "127.0.0.1 (a free port; the URL is printed): strip charts and controls that send BENCH_Control")
     add_common(p)
     add_bus_options(p)
     p.set_defaults(func=cmd_run)

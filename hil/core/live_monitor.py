@@ -6,6 +6,10 @@ plausibility: it only watches) and keeps the newest values: gear, slip, target, 
 observer status, true and estimated pressure, the rejects it saw, and the TCU's command period as it arrives
 on the bus (|period - cycle| p99 over the last ``window`` commands, and gaps of more than 1.5 cycles counted
 as misses). ``snapshot()`` is safe to call from another thread (the status line, the dashboard).
+
+For the dashboard's strip charts it also keeps the last ``history`` TCU cycles as ``LiveSample`` rows (a
+bounded ring buffer): a cycle is the TCU's command frame and the observer frame the TCU sends right after it
+(same cycle), with the newest slip and true pressure the plant sent before them; ``samples(since_s)``.
 """
 from __future__ import annotations
 
@@ -21,6 +25,26 @@ from tcc_can.codec import Codec
 from tcc_can.enums import ObserverStatus, TccMode
 
 MISS_FACTOR = 1.5  # a command gap longer than this many cycles is a missed cycle as the bus shows it
+HISTORY_CYCLES = 12_000  # samples kept for the dashboard: 120 s of 10 ms cycles, about 1 MB
+
+
+@dataclass(frozen=True)
+class LiveSample:
+    """One TCU cycle as the bus showed it. ``t_s``: the command frame's arrival, s since the monitor's first
+    frame; pressures in bar (``None``: not seen yet); ``mode`` / ``observer_status`` the DBC's numbers
+    (``TccMode``, ``ObserverStatus``); ``rejected`` the monitor's E2E rejects so far."""
+
+    t_s: float
+    slip_rpm: float | None
+    target_slip_rpm: float | None
+    pressure_true_bar: float | None
+    pressure_est_bar: float | None
+    pressure_pred_bar: float | None
+    pressure_luen_bar: float | None
+    duty_pct: float | None
+    mode: int | None
+    observer_status: int | None
+    rejected: int
 
 
 @dataclass(frozen=True)
@@ -58,10 +82,12 @@ def _name(enum_type, value) -> str | None:
 class LiveMonitor:
     """Watches ``bus`` (a handle of its own) in a thread until ``stop()``; ``feed()`` is the same for tests."""
 
-    def __init__(self, bus: can.BusABC, codec: Codec, cycle_s: float = 0.01, window: int = 500, clock=time.monotonic):
+    def __init__(self, bus: can.BusABC, codec: Codec, cycle_s: float = 0.01, window: int = 500, clock=time.monotonic,
+                 history: int = HISTORY_CYCLES):
         self.bus = bus
         self.cycle_s = cycle_s
         self.clock = clock
+        self.history = history
         self._receiver = codec.receiver(list(messages.ALL))
         self._lock = threading.Lock()
         self._values: dict[str, dict] = {}
@@ -70,6 +96,8 @@ class LiveMonitor:
         self._deviations_ms: deque[float] = deque(maxlen=window)
         self._commands = 0
         self._misses = 0
+        self._samples: deque[LiveSample] = deque(maxlen=history)
+        self._pending_command: tuple[float, dict] | None = None  # (arrival s, values): waits for its observer frame
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -84,7 +112,12 @@ class LiveMonitor:
                 return
             name, values = decoded
             self._values[name] = values
+            if name == messages.OBSERVER and self._pending_command is not None:
+                self._take_sample()
             if name == messages.TCC_COMMAND:
+                if self._pending_command is not None:  # its observer frame never came: the cycle with the old one
+                    self._take_sample()
+                self._pending_command = (now_s - self._first_s, values)
                 self._commands += 1
                 if self._last_command_s is not None:
                     period_s = now_s - self._last_command_s
@@ -92,6 +125,32 @@ class LiveMonitor:
                     if period_s > MISS_FACTOR * self.cycle_s:
                         self._misses += int(round(period_s / self.cycle_s)) - 1
                 self._last_command_s = now_s
+
+    def _take_sample(self) -> None:
+        """Close the pending command's cycle (the lock is held)."""
+        assert self._pending_command is not None
+        t_s, command = self._pending_command
+        self._pending_command = None
+        speeds, observer = self._values.get(messages.SPEEDS, {}), self._values.get(messages.OBSERVER, {})
+        truth = self._values.get(messages.PRESSURE_TRUE, {})
+        mode, status = command.get("TccMode"), observer.get("ObserverStatus")
+        self._samples.append(LiveSample(
+            t_s=t_s, slip_rpm=speeds.get("SlipSpeed"), target_slip_rpm=command.get("TargetSlip"),
+            pressure_true_bar=truth.get("PressureTrue"), pressure_est_bar=observer.get("PressureEst"),
+            pressure_pred_bar=observer.get("PressurePred"), pressure_luen_bar=observer.get("PressureLuen"),
+            duty_pct=command.get("TccDuty"), mode=None if mode is None else int(mode),
+            observer_status=None if status is None else int(status), rejected=self._receiver.stats.rejected))
+
+    def samples(self, since_s: float | None = None) -> list[LiveSample]:
+        """The kept cycles later than ``since_s`` (all if None), oldest first."""
+        with self._lock:
+            kept = list(self._samples)
+        if since_s is None:
+            return kept
+        first_new = len(kept)
+        while first_new > 0 and kept[first_new - 1].t_s > since_s:  # the new ones are at the end
+            first_new -= 1
+        return kept[first_new:]
 
     def snapshot(self) -> LiveSnapshot:
         with self._lock:
