@@ -22,6 +22,7 @@ def test_catch_up_ticks_integrate_without_a_burst_of_frames():
         while (msg := rx.recv(timeout=0.05)) is not None:
             frames.append(msg)
         names = sorted(codec.database.get_message_by_frame_id(m.arbitration_id).name for m in frames)
-        assert names == ["BENCH_PressureSensor", "BENCH_PressureTrue", "PT_EngineTorque", "PT_Speeds"]
-        assert node.tx_frames == 4
+        # the first publish also carries PT_TransStatus (100 ms: its first of every ten)
+        assert names == ["BENCH_PressureSensor", "BENCH_PressureTrue", "PT_EngineTorque", "PT_Speeds", "PT_TransStatus"]
+        assert node.tx_frames == 5
         assert node.plant.outputs().vehicle_speed_mps != speed_before  # the physics did advance
