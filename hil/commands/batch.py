@@ -141,7 +141,7 @@ def run_batch_cmd(args) -> int:
         _prepare(args.config, args.plan, job)
     keep = os.path.join(args.out, "runs") if plan["keep_runs"] else None
     work = [(args.config, args.plan, job, keep and os.path.join(keep, job["run"])) for job in plan["jobs"]]
-    results, workers = map_runs(run_job, work, args.jobs, scheduler=args.scheduler)
+    results, workers = map_runs(run_job, work, args.jobs, scheduler=args.scheduler, progress_label="batch (runs)")
     os.makedirs(args.out, exist_ok=True)
     recorder.write_json(os.path.join(args.out, "batch.json"),
                         {"plan": plan["name"], "plan_file": os.path.abspath(args.plan), "runs": results})

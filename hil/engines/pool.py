@@ -13,6 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from hil.core.config_loader import ConfigError
 from hil.core.extras import require
+from hil.core.progress import Progress
 
 SCHEDULER_SCHEMES = ("tcp://", "tls://")
 CONNECT_TIMEOUT_S = 10.0  # a scheduler that does not answer within this is a bad address (exit 2)
@@ -21,20 +22,30 @@ CHUNKS_PER_WORKER_THREAD = 4  # enough chunks to balance uneven runs, few enough
 
 
 def map_runs(fn: Callable, jobs: Sequence, max_workers: int | None = None,
-             scheduler: str | None = None) -> tuple[list, int]:
+             scheduler: str | None = None, progress_label: str | None = None) -> tuple[list, int]:
     """``[fn(job) for job in jobs]`` on up to ``max_workers`` processes (default: CPU count), in order; with
     ``scheduler`` on that dask cluster's workers instead (``max_workers`` ignored).
 
     ``fn`` must be a module-level function (it is pickled). One local worker runs in this process. Returns the
-    results and the number of workers used (a cluster's: its worker threads).
+    results and the number of workers used (a cluster's: its worker threads). ``progress_label``: show the
+    local runs' progress with an ETA on stderr (``hil.core.progress``; silent for work done within 2 s).
     """
     if scheduler:
         return map_runs_on_cluster(fn, jobs, scheduler)
     workers = max(1, min(max_workers or os.cpu_count() or 1, len(jobs)))
-    if workers == 1:
-        return [fn(job) for job in jobs], 1
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(fn, jobs)), workers
+    progress = Progress(len(jobs), progress_label or "", quiet=progress_label is None, delay_s=2.0)
+    results = []
+    with progress:
+        if workers == 1:
+            for job in jobs:
+                results.append(fn(job))
+                progress.advance()
+            return results, 1
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for result in pool.map(fn, jobs):  # in order: a line counts the runs done up to the first still running
+                results.append(result)
+                progress.advance()
+        return results, workers
 
 
 def chunks_of(jobs: Sequence, n_chunks: int) -> list[list]:

@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 
 import numpy as np
 
 from hil.core import metrics, recorder
 from hil.core.config import load_bench_config
 from hil.core.extras import available, plot_skipped
+from hil.core.progress import Progress
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
@@ -69,7 +71,9 @@ def run_paper(args) -> int:
     cfg = load_bench_config(args.config)
     os.makedirs(args.out, exist_ok=True)
     results, traces = {}, {}
-    for name in args.scenarios or PAPER_SCENARIOS:
+    names = args.scenarios or PAPER_SCENARIOS
+    progress = Progress(len(names), "study paper (scenarios)", delay_s=2.0)
+    for name in names:
         scenario = load_scenario(name)
         result = run_lockstep(cfg, scenario, os.path.join(args.out, name))
         m = estimator_metrics(result.summary)
@@ -80,6 +84,8 @@ def run_paper(args) -> int:
         m["mse_observer_cascade"] = estimator_metrics(cascade)["mse_observer"]
         results[scenario.name] = m
         traces[scenario.name] = result.signals
+        progress.advance()
+    progress.close()
     study: dict = {"scenarios": results, "settle_s": SETTLE_S,
              "window": "samples with valid inputs and a finite true pressure, from settle_s after the estimation "
                        "starts (its first such sample); convergence from the estimation start (hil.core.metrics)",
@@ -98,7 +104,11 @@ def run_paper(args) -> int:
         _plot(traces, plot_path)
     else:
         print(plot_skipped(plot_path))
-    return 0 if all(study["acceptance"].values()) else 1  # 1: the study ran but missed its targets
+    missed = [name for name, met in study["acceptance"].items() if not met]
+    if missed:  # 1: the study ran but missed targets; say which, so an exit 1 explains itself
+        print(f"study paper: exit 1: {len(missed)} of {len(study['acceptance'])} acceptance targets missed "
+              f"({', '.join(missed)}); the figures are in {os.path.join(args.out, 'study.json')}", file=sys.stderr)
+    return 0 if not missed else 1
 
 
 def _reference_estimator(results: dict) -> str:
@@ -271,7 +281,8 @@ def run_montecarlo(args) -> int:
     cfg = load_bench_config(args.config)
     spread = bool(getattr(args, "actuator_spread", False))
     jobs = montecarlo_jobs(cfg, args.config, args.scenario, args.duration, args.draws, args.seed, spread)
-    draws, _ = map_runs(run_draw, jobs, args.jobs, scheduler=getattr(args, "scheduler", None))
+    draws, _ = map_runs(run_draw, jobs, args.jobs, scheduler=getattr(args, "scheduler", None),
+                        progress_label="study montecarlo (draws)")
     summary = {}
     for key in ("rms_observer", "rms_luenberger", "rms_predictor", "rms_kalman"):
         x = np.asarray([d[key] for d in draws if d[key] is not None], dtype=float)
