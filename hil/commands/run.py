@@ -59,7 +59,8 @@ def _run(args, cfg, scenario, out: str) -> int:
             raise UsageError("--lockstep runs both nodes on the in-process lockstep bus (or with --bus virtual "
                              "python-can's virtual buses); drop --bus/-i")
         # refuses a scenario that kills a node (it has no process)
-        result = run_lockstep(cfg, scenario, out, bus="virtual" if args.bus == "virtual" else "lockstep")
+        result = run_lockstep(cfg, scenario, out, bus="virtual" if args.bus == "virtual" else "lockstep",
+                              progress=not args.quiet)
         summary = result.summary
     else:
         bus_cfg = bus_config_from_args(args, cfg.bus)
@@ -128,7 +129,8 @@ def add_subparser(sub) -> None:
     p.add_argument("--report", action="store_true", help="write report.md, report.html and report.png into the "
                                                          "run directory at the end (as 'hil report OUT')")
     p.add_argument("--quiet", action="store_true", help="no live status line during a real-time run (it is "
-                                                        "drawn by a passive listener on the bus, outside the nodes)")
+                                                        "drawn by a passive listener on the bus, outside the "
+                                                        "nodes), no progress line in lockstep")
     p.add_argument("--dashboard", action="store_true", help="serve a live dashboard of the real-time run on "
                    "127.0.0.1 (a free port; the URL is printed): strip charts and controls that send BENCH_Control")
     add_common(p)

@@ -25,6 +25,7 @@ from hil.core.faults import check_faults, frames_dropped, injected_faults, with_
 from hil.core.flood import FloodSender
 from hil.core.frame_clock import FrameClock
 from hil.core.plant_assembly import build_plant_node
+from hil.core.progress import Progress
 from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink, SignalStore
 from hil.core.summary import PlantFacts, RunFacts, build_summary
 from hil.core.tcu_assembly_with_design import build_tcu_node
@@ -50,11 +51,12 @@ class LockstepResult:
 def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec | None = None,
                  duty_schedule=None, model=None, estimators=None, plant_bench_frame: bool | None = None,
                  write_files: bool = True, bench_listener: can.Listener | None = None,
-                 bus: str = LOCKSTEP_BUS) -> LockstepResult:
+                 bus: str = LOCKSTEP_BUS, progress: bool = False) -> LockstepResult:
     """Run ``scenario`` in lockstep; write the run directory when ``out_dir`` is given (``signals.csv`` and
     ``can.blf`` stream as the run goes), else keep the signals in memory (``signal_log.SignalStore``).
     ``bench_listener`` gets every frame the CAN log gets (a bench logger: e.g. the bench-only frames).
-    ``bus``: ``"lockstep"`` (the in-process bus) or ``"virtual"`` (python-can's)."""
+    ``bus``: ``"lockstep"`` (the in-process bus) or ``"virtual"`` (python-can's). ``progress``: a progress line
+    with ETA on stderr for a run that takes longer than 2 s of wall clock (``hil run --lockstep``)."""
     if bus not in LOCKSTEP_BUSES:
         raise ValueError(f"lockstep bus {bus!r}: expected one of {', '.join(LOCKSTEP_BUSES)}")
     codec = codec or Codec.from_dbc()
@@ -100,8 +102,14 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
         n_cycles = int(round(scenario.duration_s / period))
         plant_node.publish(0.0)
         interrupted = False
+        # in simulated seconds, a step per second of them: the check costs nothing per 10 ms cycle
+        bar = Progress(int(round(scenario.duration_s)), f"lockstep {scenario.name} (simulated s)",
+                       quiet=not progress, delay_s=2.0)
+        per_second = max(1, int(round(1.0 / period)))
         try:
-            for _ in range(n_cycles):
+            for k in range(n_cycles):
+                if k % per_second == 0 and k:
+                    bar.advance()
                 timing = scheduler.wait_next()
                 t = timing.due_s
                 start_s = time.perf_counter()  # compute time per cycle, wall clock (timing.compute_us)
@@ -115,8 +123,10 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
                 if control is not None:
                     control.slot(t)
                 clock.advance(period)
+            bar.advance(max(0, bar.total - bar.done))  # the last second
         except KeyboardInterrupt:  # keep what was computed: write the run directory, then report
             interrupted = True
+        bar.close()
     finally:
         sink.close()
         if can_log is not None:
