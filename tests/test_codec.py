@@ -18,10 +18,12 @@ def _payload_signals(message):
 
 def test_matrix_is_500k_11bit_10ms_and_every_frame_e2e_protected():
     assert CODEC.bitrate() == 500_000
-    assert len(DB.messages) == 7  # five control and bench frames, BENCH_PressureSensor and PT_TransStatus
+    # five control and bench frames, BENCH_PressureSensor, PT_TransStatus and BENCH_Control
+    assert len(DB.messages) == 8
+    cycles = {"PT_TransStatus": 100, "BENCH_Control": None}  # a temperature: 100 ms; overrides: on event
     for m in DB.messages:
         assert not m.is_extended_frame and m.frame_id < 0x800
-        assert m.cycle_time == (100 if m.name == "PT_TransStatus" else 10)  # a temperature: 100 ms
+        assert (m.cycle_time or None) == cycles.get(m.name, 10)
         assert CODEC.spec(m.name).data_ids is not None
 
 
