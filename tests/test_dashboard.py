@@ -19,8 +19,10 @@ import pytest
 
 from hil import cli
 from hil.core.dashboard import DashboardServer, web_files
+from hil.core.dashboard_controls import DashboardControls
 from hil.core.live_monitor import LiveMonitor
 from tcc_can import messages
+from tcc_can.bench_control import ControlRequest
 from tcc_can.codec import Codec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -92,6 +94,56 @@ def test_a_cycle_without_its_observer_frame_keeps_the_older_estimates_and_the_ri
     assert len(samples) == 50 and samples[-1].t_s == pytest.approx(0.79) and samples[0].t_s == pytest.approx(0.30)
 
 
+def test_the_monitor_shows_the_override_set_on_the_bus(fed):
+    monitor, cycle, senders = fed
+    cycle(0.0)
+    assert monitor.snapshot().overrides is None  # no BENCH_Control seen
+    control = senders[messages.BENCH_CONTROL]
+    monitor.feed(control.build(ControlRequest(target_slip_rpm=90.0, gear=2).signal_values()))
+    assert monitor.snapshot().overrides == pytest.approx({"target_slip_rpm": 90.0, "gear": 2})
+    monitor.feed(control.build(ControlRequest(release=True).signal_values()))
+    assert monitor.snapshot().overrides == {}
+
+
+class Sent(list):
+    def __call__(self, request):
+        self.append(request)
+        return 3
+
+
+def test_the_panel_edits_one_override_set_and_sends_it_whole():
+    sent = Sent()
+    controls = DashboardControls(bus=None, codec=None, send=sent)
+    assert controls.apply({"target_slip_rpm": 90}) == {"overrides": {"target_slip_rpm": 90.0}, "frames": 3}
+    assert controls.apply({"throttle_pct": 40})["overrides"] == {"target_slip_rpm": 90.0, "throttle_pct": 40.0}
+    assert sent[-1] == ControlRequest(target_slip_rpm=90.0, throttle_pct=40.0)  # the whole set, each time
+    assert controls.apply({"target_slip_rpm": None})["overrides"] == {"throttle_pct": 40.0}  # given back
+    assert sent[-1] == ControlRequest(throttle_pct=40.0)
+    assert controls.apply({"throttle_pct": None})["overrides"] == {}
+    assert sent[-1] == ControlRequest(release=True)  # nothing left overridden: a release
+    controls.apply({"gear": 2, "grade_pct": -3.5})
+    assert controls.apply({"release": True})["overrides"] == {} and sent[-1] == ControlRequest(release=True)
+    assert controls.frames == 3 * len(sent) == 18
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"target_slip_rpm": 5000}, r"target_slip_rpm: expected a number in \[-500, 3000\]"),
+    ({"gear": 2.5}, r"gear: expected a gear 1..4"),
+    ({"throttle_pct": "40"}, r"throttle_pct: expected a number in \[0, 100\]"),
+    ({"slip": 90}, r"slip: unknown control"),
+    ({"release": "yes"}, r"release: expected true or false"),
+    ([90], r"expected a JSON object"),
+    ({}, r"expected a JSON object"),
+])
+def test_a_bad_change_is_named_and_sends_nothing(change, message):
+    sent = Sent()
+    controls = DashboardControls(bus=None, codec=None, send=sent)
+    controls.apply({"target_slip_rpm": 90})
+    with pytest.raises(ValueError, match=message):
+        controls.apply(change)
+    assert len(sent) == 1 and controls.overrides() == {"target_slip_rpm": 90.0}  # the set in force is kept
+
+
 def _get(server, path, host=None, method="GET", body=None, content_type=None):
     conn = http.client.HTTPConnection("127.0.0.1", server.server_address[1], timeout=10)
     headers = {"Host": host or f"127.0.0.1:{server.server_address[1]}"}
@@ -154,6 +206,38 @@ def test_a_foreign_host_and_a_post_without_controls_are_refused(served):
     status, _, data = _get(server, "/api/control", method="POST", body=b'{"target_slip_rpm": 90}',
                            content_type="application/json")
     assert status == 404 and b"no controls" in data
+
+
+def test_a_post_sends_bench_control_on_the_bus(fed):
+    monitor, cycle, _ = fed
+    codec = Codec.from_dbc()
+    listener = can.Bus(interface="virtual", channel="dashboard-controls")
+    controls = DashboardControls(can.Bus(interface="virtual", channel="dashboard-controls"), codec)
+    server = DashboardServer(monitor, controls).start()
+    try:
+        status, _, data = _get(server, "/api/control", method="POST", body=b'{"target_slip_rpm": 90}',
+                               content_type="application/json")
+        assert status == 200 and json.loads(data) == {"overrides": {"target_slip_rpm": 90.0}, "frames": 3}
+        receiver = codec.receiver([messages.BENCH_CONTROL])
+        frames = [listener.recv(timeout=5) for _ in range(3)]
+        decoded = [receiver.decode(frame) for frame in frames]
+        assert all(name == messages.BENCH_CONTROL for name, _ in decoded)
+        assert [(v["ControlOverrides"], v["ControlTargetSlip"]) for _, v in decoded] == [(1, 90.0)] * 3
+        assert listener.recv(timeout=0.2) is None
+        assert _get(server, "/api/control", method="POST", body=b'{"target_slip_rpm": 90}',
+                    content_type="text/plain")[0] == 415  # what a cross-site form could send unasked
+        status, _, data = _get(server, "/api/control", method="POST", body=b'{"gear": 7}',
+                               content_type="application/json")
+        assert status == 400 and b"gear: expected a number in [1, 4]" in data
+        assert _get(server, "/api/control", method="POST", body=b"{not json", content_type="application/json")[0] == 400
+        assert listener.recv(timeout=0.2) is None  # nothing sent for the refused ones
+        assert json.loads(_get(server, "/api/control")[2]) == {"overrides": {"target_slip_rpm": 90.0}}
+        meta = json.loads(_get(server, "/api/meta")[2])
+        assert meta["controls"]["target_slip_rpm"] == {"min": -500.0, "max": 3000.0, "unit": "rpm"}
+    finally:
+        server.stop()
+        controls.close()
+        listener.shutdown()
 
 
 def test_the_page_references_no_external_url_and_the_vendored_uplot_is_as_shipped():
@@ -226,9 +310,26 @@ def test_a_real_time_run_in_headless_chromium(tmp_path):
             time.sleep(1.5)
             page.wait_for_function(f"window.__samples > {first} + 30", timeout=30_000)  # 100 samples/s when live
             assert "SLIP_CONTROL" in page.locator("#status").inner_text()
+            # the panel: target slip 90 rpm -> BENCH_Control -> the TCU's target (its command frame, on the bus)
+            page.fill("#ctl-target_slip_rpm", "90")
+            page.click("button[data-set='target_slip_rpm']")
+            page.wait_for_function("document.getElementById('overrides').textContent.includes('target_slip_rpm = 90')",
+                                   timeout=10_000)
+            page.wait_for_function("/slip [0-9.-]+\\/90\\.0 rpm/.test(document.getElementById('status').textContent)",
+                                   timeout=10_000)
+            page.wait_for_function("document.getElementById('bus-overrides').textContent"
+                                   ".includes('target_slip_rpm = 90.0')", timeout=10_000)
+            t_set_s = float(re.match(r"t ([0-9.]+)", page.locator("#status").inner_text()).group(1))
             page.screenshot(path=str(tmp_path / "dashboard.png"))
             browser.close()
         assert requested and all(u.startswith(origin + "/") for u in requested), requested
     finally:
         code = proc.wait(timeout=180)
     assert code == 0, "".join(lines)
+    with open(out / "signals.csv", encoding="utf-8") as fh:
+        header, *rows = [line.rstrip("\n").split(",") for line in fh]
+    target, mask = header.index("target_slip_rpm"), header.index("control_overrides")
+    overridden = [row for row in rows if row[mask] == "1"]
+    assert overridden and {float(row[target]) for row in overridden} == {90.0}  # the TCU's target in force
+    assert all(row[mask] == "1" for row in rows[rows.index(overridden[0]):])  # held to the end of the run
+    assert float(overridden[0][0]) < t_set_s + 5.0  # sent while the page was watching

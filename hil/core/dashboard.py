@@ -4,7 +4,8 @@
 It runs in threads of the parent ``hil run`` process (never in a node), on the loopback address only, on a
 free port. Routes: ``/`` the page, ``/static/NAME`` its files (the page's own and the vendored uPlot),
 ``/api/meta`` (run length, history length, the DBC's mode/status names, the controls' ranges),
-``/api/samples?since=T`` (the kept cycles after T s, as columns, and the newest snapshot), ``/api/control``
+``/api/samples?since=T`` (the kept cycles after T s, as columns, and the newest snapshot: ``now.overrides`` is
+the override set on the bus, whoever sent it), ``/api/control``
 (GET: the overrides in force; POST a JSON object: see ``hil.core.dashboard_controls``). A request whose
 ``Host`` is not the server's own loopback address is refused (403, a DNS-rebinding guard), and a POST that is
 not ``application/json`` too (415: a cross-site form cannot send it without the browser asking first).
@@ -21,6 +22,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs, urlsplit
 
 from hil.core.bus import open_bus
+from hil.core.dashboard_controls import DashboardControls
 from hil.core.live_monitor import LiveMonitor, LiveSample
 from tcc_can.codec import Codec
 from tcc_can.enums import ObserverStatus, TccMode
@@ -126,7 +128,7 @@ class _Handler(BaseHTTPRequestHandler):
 
 class DashboardServer(ThreadingHTTPServer):
     """Serves one run's dashboard from a thread until ``stop()``. ``controls``: a ``DashboardControls`` (or None:
-    the page shows its controls off). ``url``: ``http://127.0.0.1:PORT/``."""
+    the page shows its controls off and POSTs get 404). ``url``: ``http://127.0.0.1:PORT/``."""
 
     daemon_threads = True
 
@@ -181,12 +183,17 @@ def bench_dashboard(bus_cfg, cycle_s: float, duration_s: float | None, monitor: 
     if not enabled:
         yield None
         return
+    codec = Codec.from_dbc()
     own_monitor = None
     if monitor is None:
-        own_monitor = monitor = LiveMonitor(open_bus(bus_cfg), Codec.from_dbc(), cycle_s).start()
+        own_monitor = monitor = LiveMonitor(open_bus(bus_cfg), codec, cycle_s).start()
+    controls = None
     try:
-        with live_dashboard(monitor, None, duration_s, stream) as server:
+        controls = DashboardControls(open_bus(bus_cfg), codec)  # a handle of its own to send BENCH_Control on
+        with live_dashboard(monitor, controls, duration_s, stream) as server:
             yield server
     finally:
+        if controls is not None:
+            controls.close()
         if own_monitor is not None:
             own_monitor.stop()

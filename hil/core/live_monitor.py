@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import can
 
-from tcc_can import messages
+from tcc_can import bench_control, messages
 from tcc_can.codec import Codec
 from tcc_can.enums import ObserverStatus, TccMode
 
@@ -64,6 +64,7 @@ class LiveSnapshot:
     commands: int
     command_period_dev_p99_ms: float | None
     command_misses: int
+    overrides: dict[str, float] | None = None  # the newest BENCH_Control frame's override set (any sender); None: none seen
 
     @property
     def pressure_error_bar(self) -> float | None:
@@ -77,6 +78,15 @@ def _name(enum_type, value) -> str | None:
         return enum_type(int(value)).name
     except (TypeError, ValueError):
         return None
+
+
+def _overrides(control: dict | None) -> dict[str, float] | None:
+    """A decoded ``BENCH_Control`` frame as ``{input: value}`` of the inputs its mask overrides."""
+    if control is None:
+        return None
+    mask = int(control[bench_control.MASK_SIGNAL])
+    return {name: control[bench_control.SIGNALS[name]] for name, bit in bench_control.OVERRIDE_BITS.items()
+            if mask & bit}
 
 
 class LiveMonitor:
@@ -169,7 +179,8 @@ class LiveMonitor:
                 observer_status=_name(ObserverStatus, observer.get("ObserverStatus")) if observer else None,
                 pressure_true_bar=truth.get("PressureTrue"), pressure_est_bar=observer.get("PressureEst"),
                 rejected=self._receiver.stats.rejected, commands=self._commands,
-                command_period_dev_p99_ms=p99, command_misses=self._misses)
+                command_period_dev_p99_ms=p99, command_misses=self._misses,
+                overrides=_overrides(v.get(messages.BENCH_CONTROL)))
 
     def _run(self) -> None:
         while not self._stop.is_set():

@@ -142,6 +142,11 @@
       `slip ${fmt(now.slip_rpm, 1)}/${fmt(now.target_slip_rpm, 1)} rpm  duty ${fmt(now.duty_pct, 1)} %  ` +
       `p ${fmt(now.pressure_true_bar, 3)} est ${fmt(now.pressure_est_bar, 3)} (${err == null ? "-" : (err >= 0 ? "+" : "") + err.toFixed(3)}) bar  ` +
       `${now.mode ?? "-"} ${now.observer_status ?? "-"}  rejects ${now.rejected}  samples ${window.__samples}`;
+    if (now.overrides) {  // the newest BENCH_Control frame on the bus, from this page or any other sender
+      const parts = Object.entries(now.overrides).map(([k, v]) => `${k} = ${Number(v).toFixed(k === "gear" ? 0 : 1)}`);
+      document.getElementById("bus-overrides").textContent =
+        `on the bus: ${parts.length ? parts.join(", ") : "all released (scenario profiles)"}`;
+    }
   }
 
   async function poll() {
