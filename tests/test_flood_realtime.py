@@ -48,8 +48,9 @@ def test_a_short_flood_over_remote_leaves_no_backlog(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["warnings"] == []
     codec = Codec.from_dbc()
-    per_slot = (500_000 * 10 // 1000 - sum(frame_bits(s.message.length) for s in codec.specs.values())) \
-        // frame_bits(8)
+    # the bench's frames of every slot (the 10 ms messages; PT_TransStatus takes a tenth of the slots only)
+    per_slot = (500_000 * 10 // 1000 - sum(frame_bits(s.message.length) for s in codec.specs.values()
+                                           if s.cycle_time_ms == 10)) // frame_bits(8)
     slots = int(round((FLOOD_TO_S - FLOOD_FROM_S) / CYCLE_S))
     injected = summary["faults_injected"]["FLOOD:flood"]
     # at most what the bitrate leaves in each slot of the window (one slot more for the parent's clock phase)
