@@ -83,14 +83,16 @@ def test_status_line_text_and_its_two_outputs(watched):
             return True
 
     tty, log = Tty(), io.StringIO()
-    for stream in (tty, log):
-        line = StatusLine(monitor, 30, stream=stream, refresh_s=0.01, log_every_s=0.01).start()
-        give_up = time.monotonic() + 30.0  # a stuck thread fails the test, not a timing check
-        while stream.getvalue().count("gear 3") < 2 and time.monotonic() < give_up:
-            time.sleep(0.005)
-        line.stop()
+    line = StatusLine(monitor, 30, stream=tty, refresh_s=0.01).start()
+    give_up = time.monotonic() + 30.0  # a stuck thread fails the test, not a timing check
+    while tty.getvalue().count("gear 3") < 2 and time.monotonic() < give_up:
+        time.sleep(0.005)
+    line.stop()
     assert tty.getvalue().startswith("\rt ") and tty.getvalue().endswith("\n") and "\n" not in tty.getvalue()[:-1]
-    assert log.getvalue().startswith("t ") and "\r" not in log.getvalue()
+    quiet = StatusLine(monitor, 30, stream=log, refresh_s=0.01).start()  # a log or a pipe: nothing drawn
+    time.sleep(0.1)
+    quiet.stop()
+    assert log.getvalue() == ""
 
 
 def _run_in_a_terminal(tmp_path, *extra):

@@ -33,7 +33,14 @@ def test_a_terminal_gets_one_line_rewritten_at_the_refresh_rate():
     assert out.count("\r") == 21 and out.endswith("80/80  100 %  10.0 s, ETA 0.0 s\n")  # 20 refreshes + final
 
 
-def test_a_log_gets_a_line_every_log_interval_and_short_work_stays_silent():
+def test_a_log_gets_nothing_unless_asked_then_a_line_every_log_interval_and_short_work_stays_silent():
+    clock, plain = Clock(), io.StringIO()
+    silent = Progress(10, "run", stream=plain, time_fn=clock)  # a pipe or log: stderr stays the errors'
+    for _ in range(10):
+        clock.t_s += 1.0
+        silent.advance()
+    silent.close()
+    assert plain.getvalue() == ""
     clock, log = Clock(), io.StringIO()
     progress = Progress(80, "batch", stream=log, log_every_s=3.0, time_fn=clock)
     for _ in range(80):
@@ -43,7 +50,7 @@ def test_a_log_gets_a_line_every_log_interval_and_short_work_stays_silent():
     lines = log.getvalue().splitlines()
     assert "\r" not in log.getvalue() and len(lines) == 5 and lines[-1].startswith("batch [####")  # 0.125, 3.125, 6.125, 9.125 s + final
     quiet_log = io.StringIO()
-    short = Progress(10, "run", stream=quiet_log, delay_s=2.0, time_fn=clock)
+    short = Progress(10, "run", stream=quiet_log, log_every_s=3.0, delay_s=2.0, time_fn=clock)
     for _ in range(10):
         clock.t_s += 0.1
         short.advance()

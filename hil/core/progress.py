@@ -1,10 +1,10 @@
 """Progress with an ETA for long offline work: lockstep runs, studies, scenario tests, batches, Monte Carlo.
 
 ``Progress(total, label)``; ``advance(n)`` as work is done; ``close()`` at the end. On a terminal one line is
-rewritten in place (``\\r``) at most ``refresh_s`` apart: ``label [#####-----] 12/40  30 %  3.2 s, ETA 7.5 s``;
-elsewhere (a CI log, a pipe) a plain line at most every ``log_every_s``, so logs show progress without a
-flood; ``quiet=True`` prints nothing, and nothing is printed before ``delay_s`` has passed (work that ends
-sooner stays silent). The ETA is the elapsed time per unit so far times the units left.
+rewritten in place (``\\r``) at most ``refresh_s`` apart: ``label [#####-----] 12/40  30 %  3.2 s, ETA 7.5 s``.
+Elsewhere (a CI log, a pipe, a script reading stderr) nothing is printed unless ``log_every_s`` is given
+(then a plain line at most that often): stderr stays what scripts parse, errors in one line. ``quiet=True``
+prints nothing, and nothing is printed before ``delay_s`` has passed (work that ends sooner stays silent). The ETA is the elapsed time per unit so far times the units left.
 (Written here, not taken from ``rich``/``tqdm``: one line of output does not justify a dependency of every
 install; ``time_fn`` and ``stream`` are injectable, so the tests run on a simulated clock.)
 """
@@ -27,11 +27,13 @@ def format_progress(label: str, done: int, total: int, elapsed_s: float) -> str:
 
 class Progress:
     def __init__(self, total: int, label: str, stream=None, quiet: bool = False, refresh_s: float = 0.2,
-                 log_every_s: float = 10.0, delay_s: float = 0.0, time_fn=time.monotonic):
+                 log_every_s: float | None = None, delay_s: float = 0.0, time_fn=time.monotonic):
         self.total, self.label, self.quiet = int(total), label, quiet
         self.stream = sys.stderr if stream is None else stream
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.interval_s = refresh_s if self.tty else log_every_s
+        if not self.tty and log_every_s is None:
+            self.quiet = True
+        self.interval_s = refresh_s if self.tty else (log_every_s or 0.0)
         self.time_fn = time_fn
         self.delay_s = delay_s
         self.start_s = time_fn()

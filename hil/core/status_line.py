@@ -1,8 +1,9 @@
 """The live status line of a real-time run: one line, refreshed a few times a second, from a ``LiveMonitor``.
 
-On a terminal the line is rewritten in place (``\\r``) every ``refresh_s``; on anything else (a CI log, a
-pipe) a plain line is printed every ``log_every_s``, so a log shows progress without a flood. It runs in its
-own thread of the parent process, never in a node's 100 Hz task. ``--quiet`` does not start it.
+On a terminal the line is rewritten in place (``\\r``) every ``refresh_s``. Elsewhere (a CI log, a pipe, a
+script reading the output) nothing is drawn and no listener joins the bus: stdout and stderr stay what
+scripts parse (the summary; errors in one line). It runs in its own thread of the parent process, never in a
+node's 100 Hz task. ``--quiet`` does not start it.
 """
 from __future__ import annotations
 
@@ -34,27 +35,27 @@ def format_status(s: LiveSnapshot, duration_s: float | None = None) -> str:
             f"misses {s.command_misses}")
 
 
+def is_terminal(stream) -> bool:
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
 class StatusLine:
     """Prints ``format_status(monitor.snapshot())`` until ``stop()``."""
 
-    def __init__(self, monitor: LiveMonitor, duration_s: float | None = None, stream=None, refresh_s: float = 0.25,
-                 log_every_s: float = 5.0):
+    def __init__(self, monitor: LiveMonitor, duration_s: float | None = None, stream=None, refresh_s: float = 0.25):
         self.monitor = monitor
         self.duration_s = duration_s
         self.stream = sys.stderr if stream is None else stream
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.interval_s = refresh_s if self.tty else log_every_s
+        self.tty = is_terminal(self.stream)
+        self.interval_s = refresh_s
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._width = 0
 
     def _write(self, line: str) -> None:
-        if self.tty:
-            pad = max(0, self._width - len(line))
-            self.stream.write("\r" + line + " " * pad)
-            self._width = len(line)
-        else:
-            self.stream.write(line + "\n")
+        pad = max(0, self._width - len(line))
+        self.stream.write("\r" + line + " " * pad)
+        self._width = len(line)
         self.stream.flush()
 
     def _run(self) -> None:
@@ -62,6 +63,8 @@ class StatusLine:
             self._write(format_status(self.monitor.snapshot(), self.duration_s))
 
     def start(self) -> StatusLine:
+        if not self.tty:  # nothing to draw on: a log or a pipe
+            return self
         self._thread = threading.Thread(target=self._run, name="status-line", daemon=True)
         self._thread.start()
         return self
@@ -80,7 +83,7 @@ def live_status(bus_cfg, cycle_s: float, duration_s: float | None, enabled: bool
     """Watch the run's bus and print the status line while the ``with`` body runs (yields the monitor, or None
     when the view is off: ``enabled`` False, or an interface outside ``WATCHABLE_INTERFACES``)."""
     stream = sys.stderr if stream is None else stream
-    if not enabled:
+    if not enabled or not is_terminal(stream):
         yield None
         return
     if bus_cfg.interface not in WATCHABLE_INTERFACES:
