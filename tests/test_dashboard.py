@@ -63,9 +63,12 @@ def fed():
 
 
 def test_one_sample_per_tcu_cycle_with_that_cycles_estimates(fed):
-    monitor, cycle, _ = fed
+    monitor, cycle, senders = fed
+    monitor.feed(senders[messages.SPEEDS].build({"SlipSpeed": 80.0}), now_s=-2.0)  # the plant starts 2 s earlier
+    assert monitor.snapshot().t_s is None and monitor.samples() == []
     for k in range(10):
         cycle(0.01 * k, slip_rpm=80.0 + k, est_bar=0.1 * k)
+    assert monitor.snapshot().t_s == pytest.approx(0.09)  # the time base: the TCU's first command frame
     samples = monitor.samples()
     assert len(samples) == 10
     assert [round(s.t_s, 6) for s in samples] == [round(0.01 * k, 6) for k in range(10)]
@@ -113,7 +116,7 @@ class Sent(list):
 
 def test_the_panel_edits_one_override_set_and_sends_it_whole():
     sent = Sent()
-    controls = DashboardControls(bus=None, codec=None, send=sent)
+    controls = DashboardControls(sent)
     assert controls.apply({"target_slip_rpm": 90}) == {"overrides": {"target_slip_rpm": 90.0}, "frames": 3}
     assert controls.apply({"throttle_pct": 40})["overrides"] == {"target_slip_rpm": 90.0, "throttle_pct": 40.0}
     assert sent[-1] == ControlRequest(target_slip_rpm=90.0, throttle_pct=40.0)  # the whole set, each time
@@ -137,7 +140,7 @@ def test_the_panel_edits_one_override_set_and_sends_it_whole():
 ])
 def test_a_bad_change_is_named_and_sends_nothing(change, message):
     sent = Sent()
-    controls = DashboardControls(bus=None, codec=None, send=sent)
+    controls = DashboardControls(sent)
     controls.apply({"target_slip_rpm": 90})
     with pytest.raises(ValueError, match=message):
         controls.apply(change)
@@ -212,7 +215,13 @@ def test_a_post_sends_bench_control_on_the_bus(fed):
     monitor, cycle, _ = fed
     codec = Codec.from_dbc()
     listener = can.Bus(interface="virtual", channel="dashboard-controls")
-    controls = DashboardControls(can.Bus(interface="virtual", channel="dashboard-controls"), codec)
+    opened = []
+
+    def open_bus():  # a handle per send, shut down after it
+        opened.append(can.Bus(interface="virtual", channel="dashboard-controls"))
+        return opened[-1]
+
+    controls = DashboardControls.on_bus(open_bus, codec)
     server = DashboardServer(monitor, controls).start()
     try:
         status, _, data = _get(server, "/api/control", method="POST", body=b'{"target_slip_rpm": 90}',
@@ -224,19 +233,19 @@ def test_a_post_sends_bench_control_on_the_bus(fed):
         assert all(name == messages.BENCH_CONTROL for name, _ in decoded)
         assert [(v["ControlOverrides"], v["ControlTargetSlip"]) for _, v in decoded] == [(1, 90.0)] * 3
         assert listener.recv(timeout=0.2) is None
+        assert len(opened) == 1 and opened[0]._is_shutdown
         assert _get(server, "/api/control", method="POST", body=b'{"target_slip_rpm": 90}',
                     content_type="text/plain")[0] == 415  # what a cross-site form could send unasked
         status, _, data = _get(server, "/api/control", method="POST", body=b'{"gear": 7}',
                                content_type="application/json")
         assert status == 400 and b"gear: expected a number in [1, 4]" in data
         assert _get(server, "/api/control", method="POST", body=b"{not json", content_type="application/json")[0] == 400
-        assert listener.recv(timeout=0.2) is None  # nothing sent for the refused ones
+        assert listener.recv(timeout=0.2) is None and len(opened) == 1  # nothing sent for the refused ones
         assert json.loads(_get(server, "/api/control")[2]) == {"overrides": {"target_slip_rpm": 90.0}}
         meta = json.loads(_get(server, "/api/meta")[2])
         assert meta["controls"]["target_slip_rpm"] == {"min": -500.0, "max": 3000.0, "unit": "rpm"}
     finally:
         server.stop()
-        controls.close()
         listener.shutdown()
 
 

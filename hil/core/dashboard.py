@@ -187,13 +187,10 @@ def bench_dashboard(bus_cfg, cycle_s: float, duration_s: float | None, monitor: 
     own_monitor = None
     if monitor is None:
         own_monitor = monitor = LiveMonitor(open_bus(bus_cfg), codec, cycle_s).start()
-    controls = None
+    controls = DashboardControls.on_bus(lambda: open_bus(bus_cfg), codec)
     try:
-        controls = DashboardControls(open_bus(bus_cfg), codec)  # a handle of its own to send BENCH_Control on
         with live_dashboard(monitor, controls, duration_s, stream) as server:
             yield server
     finally:
-        if controls is not None:
-            controls.close()
         if own_monitor is not None:
             own_monitor.stop()

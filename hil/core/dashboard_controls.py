@@ -4,8 +4,9 @@ A ``BENCH_Control`` frame states the whole override set (``tcc_can.bench_control
 it last sent and each change edits it: ``{"target_slip_rpm": 90}`` sets one input and keeps the others,
 ``{"throttle_pct": null}`` gives that input back to the scenario, ``{"release": true}`` gives back all. The
 merged set is checked against the DBC's ranges (``hil.core.bench_control.checked_request``: a ``ValueError``
-naming the field) before anything is sent; an empty set goes out as a release. Sends are serialised (one
-handle of the bench's bus, its own, shared by the server's request threads).
+naming the field) before anything is sent; an empty set goes out as a release. Each send joins the bench's
+bus on a handle of its own and leaves (as ``hil control`` does): an idle handle kept open would be one more
+client for a python-can-remote server to relay every frame to, unread. Sends are serialised.
 """
 from __future__ import annotations
 
@@ -18,15 +19,25 @@ UNITS = {"target_slip_rpm": "rpm", "throttle_pct": "%", "grade_pct": "%", "gear"
 
 
 class DashboardControls:
-    """``apply(change)`` -> ``{"overrides": {...}, "frames": n}``; ``send(request) -> frames`` defaults to
-    ``send_control(bus, codec, request)``."""
+    """``apply(change)`` -> ``{"overrides": {...}, "frames": n}``. ``send(request) -> frames``: what sends;
+    ``DashboardControls.on_bus(open_bus, codec)`` sends with ``send_control`` on a handle ``open_bus()`` opens."""
 
-    def __init__(self, bus, codec, send=None):
-        self.bus = bus
-        self._send = send if send is not None else (lambda request: send_control(bus, codec, request))
+    def __init__(self, send):
+        self._send = send
         self._lock = threading.Lock()
         self._overrides: dict[str, float] = {}
         self.frames = 0
+
+    @classmethod
+    def on_bus(cls, open_bus, codec) -> DashboardControls:
+        def send(request: ControlRequest) -> int:
+            bus = open_bus()
+            try:
+                return send_control(bus, codec, request)
+            finally:
+                bus.shutdown()
+
+        return cls(send)
 
     @staticmethod
     def ranges() -> dict[str, dict]:
@@ -62,6 +73,3 @@ class DashboardControls:
             self._overrides = {name: getattr(request, name) for name in OVERRIDE_BITS
                                if getattr(request, name) is not None}
             return {"overrides": dict(self._overrides), "frames": frames}
-
-    def close(self) -> None:
-        self.bus.shutdown()

@@ -30,8 +30,8 @@ HISTORY_CYCLES = 12_000  # samples kept for the dashboard: 120 s of 10 ms cycles
 
 @dataclass(frozen=True)
 class LiveSample:
-    """One TCU cycle as the bus showed it. ``t_s``: the command frame's arrival, s since the monitor's first
-    frame; pressures in bar (``None``: not seen yet); ``mode`` / ``observer_status`` the DBC's numbers
+    """One TCU cycle as the bus showed it. ``t_s``: the command frame's arrival, s since the first command frame
+    (as ``LiveSnapshot.t_s``); pressures in bar (``None``: not seen yet); ``mode`` / ``observer_status`` the DBC's numbers
     (``TccMode``, ``ObserverStatus``); ``rejected`` the monitor's E2E rejects so far."""
 
     t_s: float
@@ -49,7 +49,8 @@ class LiveSample:
 
 @dataclass(frozen=True)
 class LiveSnapshot:
-    """The bench as the bus shows it now. Times in s since the monitor's first frame; None: not seen yet."""
+    """The bench as the bus shows it now. ``t_s``: s since the first TCU command frame the monitor saw (the TCU's
+    cycle 0 when it watched from the start: the run's time, as signals.csv counts it); None: not seen yet."""
 
     t_s: float | None
     gear: int | None
@@ -101,7 +102,7 @@ class LiveMonitor:
         self._receiver = codec.receiver(list(messages.ALL))
         self._lock = threading.Lock()
         self._values: dict[str, dict] = {}
-        self._first_s: float | None = None
+        self._first_command_s: float | None = None  # the time base: the TCU's first command frame seen
         self._last_command_s: float | None = None
         self._deviations_ms: deque[float] = deque(maxlen=window)
         self._commands = 0
@@ -116,8 +117,6 @@ class LiveMonitor:
         now_s = self.clock() if now_s is None else now_s
         decoded = self._receiver.decode(msg)
         with self._lock:
-            if self._first_s is None:
-                self._first_s = now_s
             if decoded is None:
                 return
             name, values = decoded
@@ -127,7 +126,9 @@ class LiveMonitor:
             if name == messages.TCC_COMMAND:
                 if self._pending_command is not None:  # its observer frame never came: the cycle with the old one
                     self._take_sample()
-                self._pending_command = (now_s - self._first_s, values)
+                if self._first_command_s is None:
+                    self._first_command_s = now_s
+                self._pending_command = (now_s - self._first_command_s, values)
                 self._commands += 1
                 if self._last_command_s is not None:
                     period_s = now_s - self._last_command_s
@@ -171,7 +172,7 @@ class LiveMonitor:
             deviations = sorted(self._deviations_ms)
             p99 = deviations[min(len(deviations) - 1, int(round(0.99 * (len(deviations) - 1))))] if deviations else None
             return LiveSnapshot(
-                t_s=None if self._first_s is None else self.clock() - self._first_s,
+                t_s=None if self._first_command_s is None else self.clock() - self._first_command_s,
                 gear=int(torque["Gear"]) if "Gear" in torque else None,
                 slip_rpm=speeds.get("SlipSpeed"), target_slip_rpm=command.get("TargetSlip"),
                 duty_pct=command.get("TccDuty"),
