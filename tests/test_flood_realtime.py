@@ -78,7 +78,10 @@ def test_a_delay_beyond_the_e2e_window_in_real_time(tmp_path):
                            "--out", str(out)], cwd=PROJECT, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["faults_injected"] == {"PT_Speeds:delay": 50}  # 0.5 s of a 10 ms message
+    # 0.5 s of a 10 ms message: 50 frames, less one for each slot the plant missed on a loaded machine (a missed
+    # slot is integrated without publishing: no frame to delay; measured 47 at load 8 on 2 cores)
+    delayed = summary["faults_injected"]["PT_Speeds:delay"]
+    assert 50 - summary["plant"]["timing"]["deadline_misses"] <= delayed <= 50
     assert summary["frames"]["rejected"] == 0 and summary["frames"]["lost"] == 0  # late, not altered or lost
     assert summary["e2e"]["failsafe_entries"] == 1  # 8 cycles without a new frame: beyond the window's 4
     assert summary["warnings"] == []
