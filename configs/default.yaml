@@ -71,7 +71,10 @@ calibration:
   tire_radius_m: 0.30
   overall_ratio_by_gear: [11.487, 6.180, 4.042, 2.878]
 
-actuator_model_file: configs/actuator_model.yaml   # written by 'hil identify'
+# written by 'hil identify --oil-temps-degC 20,80,120': the model scheduled by the oil temperature on CAN
+# (PT_TransStatus; top level the 80 degC model, numerically configs/actuator_model.yaml, which runs beside it as
+# the fixed reference predictor 'ref'). The unscheduled model: --config configs/unscheduled-model.yaml.
+actuator_model_file: configs/actuator_model_scheduled.yaml
 
 diagnosis:
   enabled: true

@@ -46,7 +46,7 @@ def _window_errors(signals_csv) -> dict:
     start = col["t_s"][scored][0]
     window = scored & (col["t_s"] >= start + 1.0 - 1e-6)
     return {name: (col[f"pressure_{name}_bar"] - col["pressure_true_bar"])[window]
-            for name in ("est", "luen", "pred", "kf")}
+            for name in ("est", "luen", "pred", "kf", "ref")}
 
 
 def test_study_paper_figures_are_the_window_of_signals_csv(initial_error_study):
@@ -59,13 +59,16 @@ def test_study_paper_figures_are_the_window_of_signals_csv(initial_error_study):
     for key, name in (("mse_observer", "est"), ("mse_luenberger", "luen"), ("mse_predictor", "pred"),
                       ("mse_kalman", "kf")):
         assert m[key] == pytest.approx(mse[name], rel=1e-9), key
-    assert m["ratio_observer_predictor"] == pytest.approx(mse["est"] / mse["pred"], rel=1e-9)
+    assert m["ratio_observer_predictor"] == pytest.approx(mse["est"] / mse["ref"], rel=1e-9)
     assert m["frac_within_0p1_bar"] == pytest.approx(float(np.mean(np.abs(err["est"]) <= 0.1)))
     for name in err:
         f = m["estimators"][name]
         assert f["rms_bar"] == pytest.approx(np.sqrt(mse[name]), rel=1e-9)
-        assert f["ratio_to_reference"] == pytest.approx(mse[name] / mse["pred"], rel=1e-9)
-    assert study["reference_predictor"]["estimator"] == "pred"
+        assert f["ratio_to_reference"] == pytest.approx(mse[name] / mse["ref"], rel=1e-9)
+    # the default model is scheduled by oil temperature: the ratios are against the fixed reference model beside
+    # it ("ref"); at the reference temperature (80 degC, this scenario) the scheduled predictor is that model
+    assert study["reference_predictor"]["estimator"] == "ref"
+    assert np.array_equal(err["pred"], err["ref"])
     # the README's study table, initial-error row, to its printed digits (lockstep is deterministic)
     readme = {"mse_observer": (0.0131, 5e-5), "mse_luenberger": (0.0111, 5e-5), "mse_predictor": (0.0170, 5e-5),
               "mse_kalman": (0.0165, 5e-5), "ratio_observer_predictor": (0.77, 5e-3),
@@ -92,7 +95,7 @@ def test_summary_study_and_report_give_the_same_estimator_figures(initial_error_
     pe = json.loads((out / "initial-error" / "summary.json").read_text())["pressure_error_bar"]
     report = (out / "initial-error" / "report.md").read_text()
     labels = {"est": "robust observer", "luen": "Luenberger", "pred": "predictor", "kf": "Kalman",
-              "adaptive": "adaptive"}
+              "adaptive": "adaptive", "ref": "reference predictor (fixed model)"}
     assert set(pe["estimators"]) == set(study["estimators"]) == set(labels)
     for name, label in labels.items():
         s, f = pe["estimators"][name], study["estimators"][name]

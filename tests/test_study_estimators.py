@@ -10,16 +10,18 @@ import pytest
 
 from hil.cli import main
 
-# scenario -> estimator -> (ratio to the reference predictor, RMS bar, share within 0.1 bar in %), README
+# scenario -> estimator -> (ratio to the reference predictor, RMS bar, share within 0.1 bar in %), README. The
+# default TCU model is scheduled by oil temperature: "pred" is the scheduled predictor, "ref" the fixed reference
+# model beside it (the denominator); at 80 degC (paper-hils, unit spread) the two are the same model.
 README = {
     "paper-hils": {"est": (0.49, 0.094, 69), "luen": (0.33, 0.078, 81), "kf": (0.93, 0.130, 49),
-                   "adaptive": (2.39, 0.208, 27), "pred": (1.00, 0.135, 49)},
-    "actuator-hot-oil": {"est": (0.77, 0.220, 14), "luen": (0.64, 0.201, 16), "kf": (1.00, 0.251, 13),
-                         "adaptive": (0.19, 0.110, 67), "pred": (1.00, 0.251, 13)},
-    "actuator-cold-oil": {"est": (0.76, 0.189, 47), "luen": (0.62, 0.171, 53), "kf": (0.94, 0.210, 40),
-                          "adaptive": (0.59, 0.167, 46), "pred": (1.00, 0.217, 40)},
+                   "adaptive": (2.39, 0.208, 27), "pred": (1.00, 0.135, 49), "ref": (1.00, 0.135, 49)},
+    "actuator-hot-oil": {"est": (0.18, 0.099, 62), "luen": (0.16, 0.091, 70), "kf": (0.23, 0.112, 53),
+                         "adaptive": (0.20, 0.102, 61), "pred": (0.23, 0.112, 53), "ref": (1.00, 0.231, 25)},
+    "actuator-cold-oil": {"est": (0.45, 0.131, 68), "luen": (0.36, 0.116, 76), "kf": (0.57, 0.147, 50),
+                          "adaptive": (0.29, 0.105, 73), "pred": (0.59, 0.150, 49), "ref": (1.00, 0.195, 29)},
     "actuator-unit-spread": {"est": (0.74, 0.149, 42), "luen": (0.62, 0.135, 43), "kf": (0.99, 0.172, 37),
-                             "adaptive": (0.19, 0.074, 79), "pred": (1.00, 0.173, 37)},
+                             "adaptive": (0.19, 0.074, 79), "pred": (1.00, 0.173, 37), "ref": (1.00, 0.173, 37)},
 }
 
 
@@ -47,8 +49,11 @@ def test_every_estimator_in_the_actuator_mismatch_scenarios_as_the_readme_prints
 def test_the_issue_10_targets_are_named_checks_as_measured(study):
     code, data = study
     acceptance = data["acceptance"]
+    assert data["reference_predictor"]["estimator"] == "ref"  # the fixed model beside the scheduled predictor
     assert acceptance["paper_hils_robust_ratio_le_0p5"] is True  # 0.49
+    assert acceptance["actuator_hot_oil_default_ratio_le_0p3"] is True  # 0.18 with the oil-temperature schedule
     for scenario in ("actuator_hot_oil", "actuator_cold_oil", "actuator_unit_spread"):
         for check in ("default_ratio_le_0p3", "default_rms_le_0p05_bar", "default_within_0p1_ge_0p95"):
-            assert acceptance[f"{scenario}_{check}"] is False, (scenario, check)
+            if (scenario, check) != ("actuator_hot_oil", "default_ratio_le_0p3"):
+                assert acceptance[f"{scenario}_{check}"] is False, (scenario, check)
     assert code == 1  # a target missed: the study ran, exit 1

@@ -23,7 +23,9 @@ from hil.core.summary import CHECKS_KEY
 SUMMARY_FILE = "summary.json"
 TCU_NODE_FILE = "tcu.json"  # what ``hil tcu`` writes (the node's own result): a report is made of it too
 SIGNALS_FILE = "signals.csv"
-LABELS = {"est": "robust observer", "luen": "Luenberger", "pred": "predictor", "kf": "Kalman"}  # else the name
+# else the name; "ref": the fixed reference model beside a scheduled predictor (not shipped: the yardstick)
+LABELS = {"est": "robust observer", "luen": "Luenberger", "pred": "predictor", "kf": "Kalman",
+          "ref": "reference predictor (fixed model)"}
 REQUIRED_COLUMNS = ("t_s", "slip_rpm", "target_slip_rpm", "duty_pct", "pressure_true_bar")
 
 

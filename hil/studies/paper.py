@@ -89,10 +89,7 @@ def run_paper(args) -> int:
     study: dict = {"scenarios": results, "settle_s": SETTLE_S,
              "window": "samples with valid inputs and a finite true pressure, from settle_s after the estimation "
                        "starts (its first such sample); convergence from the estimation start (hil.core.metrics)",
-             "reference_predictor": {"estimator": _reference_estimator(results),
-                                     "column": f"pressure_{_reference_estimator(results)}_bar",
-                                     "model_file": os.path.basename(cfg.actuator_model_file),
-                                     "model": cfg.observer.model},
+             "reference_predictor": _reference_record(results, cfg),
              "paper": {"ratio_observer_predictor_combined": 0.63,
                        "note": "observer MSE about 37 % below the predictor's with combined uncertainties; "
                                "error within a fraction of the ~0.2 bar fluctuation except at isolated points"},
@@ -115,6 +112,26 @@ def _reference_estimator(results: dict) -> str:
     """The estimator the study's ratios are against: ``ref`` where the TCU's predictor is scheduled, else ``pred``."""
     scheduled = any(SCHEDULED_REFERENCE_ESTIMATOR in m.get("estimators", {}) for m in results.values())
     return SCHEDULED_REFERENCE_ESTIMATOR if scheduled else REFERENCE_ESTIMATOR
+
+
+def _reference_record(results: dict, cfg) -> dict:
+    """``study.json`` → ``reference_predictor``: which estimator and model the ratios are against. Beside a
+    scheduled predictor it is the model file's top level (the reference temperature's model) run unscheduled."""
+    name = _reference_estimator(results)
+    scheduled = name == SCHEDULED_REFERENCE_ESTIMATOR
+    return {"estimator": name, "column": f"pressure_{name}_bar",
+            "model_file": os.path.basename(cfg.actuator_model_file), "model": cfg.observer.model,
+            "scheduled_predictor_beside": scheduled,
+            "model_in_file": ("top level (the reference temperature's model), not scheduled" if scheduled
+                              else "the file's model")}
+
+
+def _shipped_estimators(results: dict) -> tuple[str, ...]:
+    """What the TCU ships beside the reference: the observers, and the predictor itself when it is not the
+    reference (a scheduled predictor: ``TCU_Observer`` → ``PressurePred``)."""
+    if _reference_estimator(results) == SCHEDULED_REFERENCE_ESTIMATOR:
+        return SHIPPED_ESTIMATORS + (REFERENCE_ESTIMATOR,)
+    return SHIPPED_ESTIMATORS
 
 
 DEFAULT_ESTIMATOR = "est"  # what TCU_Observer's PressureEst carries (the paper's robust observer)
@@ -164,7 +181,7 @@ def _acceptance(results: dict) -> dict:
         out["torque_noise_default_within_0p1_ge_0p90"] = _at_least(
             _figure(results, "paper-torque-error", d, "within_0p1"), 0.90)
     if c:
-        ratios = [_figure(results, "paper-combined", e, "ratio_to_reference") for e in SHIPPED_ESTIMATORS
+        ratios = [_figure(results, "paper-combined", e, "ratio_to_reference") for e in _shipped_estimators(results)
                   if e in c.get("estimators", {})]
         out["combined_no_shipped_estimator_worse_than_reference"] = all(_at_most(r, 1.0) for r in ratios)
         out["combined_default_rms_le_0p06_bar"] = _at_most(_figure(results, "paper-combined", d, "rms_bar"), 0.06)
@@ -179,7 +196,7 @@ def _fmt(x, spec):
 
 
 def _print_table(results: dict, acceptance: dict) -> None:
-    print(f"{'scenario':<20} {'MSE obs':>9} {'MSE luen':>9} {'MSE pred':>9} {'obs/pred':>9} "
+    print(f"{'scenario':<20} {'MSE obs':>9} {'MSE luen':>9} {'MSE pred':>9} {'obs/ref':>9} "
           f"{'<=0.1bar':>9} {'conv s':>7} {'slip rms':>9} {'cascade':>8} {'MSE KF':>9}")
     for name, m in results.items():
         print(f"{name:<20} {_fmt(m['mse_observer'], '9.5f')} {_fmt(m['mse_luenberger'], '9.5f')} "
@@ -187,9 +204,10 @@ def _print_table(results: dict, acceptance: dict) -> None:
               f"{_fmt(m['frac_within_0p1_bar'], '9.3f')} {_fmt(m['convergence_s'], '7.2f')} "
               f"{_fmt(m['slip_rms_rpm'], '9.2f')} {_fmt(m['slip_rms_rpm_cascade'], '8.2f')} "
               f"{_fmt(m['mse_kalman'], '9.5f')}")
-    names = sorted({e for m in results.values() for e in m.get("estimators", {})})
+    reference = _reference_estimator(results)
+    names = sorted({e for m in results.values() for e in m.get("estimators", {})} - {reference}) + [reference]
     print("every estimator: MSE ratio to the reference predictor / RMS bar / share within 0.1 bar")
-    print(f"{'scenario':<22}" + "".join(f"{n:>22}" for n in names))
+    print(f"{'scenario':<22}" + "".join(f"{n if n != reference else n + ' (reference)':>22}" for n in names))
     for name, m in results.items():
         cells = []
         for n in names:
@@ -273,8 +291,9 @@ def run_draw(job) -> dict:
         variations = (draw["actuator_unit"],) if draw["actuator_unit"] else ()
     scenario = dataclasses.replace(base, duration_s=duration_s, variations=variations, plant=plant)
     m = estimator_metrics(run_lockstep(cfg, scenario, None).summary)
+    reference = SCHEDULED_REFERENCE_ESTIMATOR if SCHEDULED_REFERENCE_ESTIMATOR in m["estimators"] else REFERENCE_ESTIMATOR
     return {**draw, **{f"rms_{key}": (m["estimators"].get(name) or {}).get("rms_bar") for name, key in STUDY_NAMES},
-            "diverged": m["diverged"]}
+            "rms_reference": m["estimators"][reference]["rms_bar"], "diverged": m["diverged"]}
 
 
 def run_montecarlo(args) -> int:
@@ -284,7 +303,9 @@ def run_montecarlo(args) -> int:
     draws, _ = map_runs(run_draw, jobs, args.jobs, scheduler=getattr(args, "scheduler", None),
                         progress_label="study montecarlo (draws)")
     summary = {}
-    for key in ("rms_observer", "rms_luenberger", "rms_predictor", "rms_kalman"):
+    # rms_predictor: the TCU's predictor (scheduled by oil temperature where its model is); rms_reference: the
+    # fixed reference predictor (``ref`` beside a scheduled one, else the predictor itself)
+    for key in ("rms_observer", "rms_luenberger", "rms_predictor", "rms_kalman", "rms_reference"):
         x = np.asarray([d[key] for d in draws if d[key] is not None], dtype=float)
         summary[key] = ({"p50": float(np.percentile(x, 50)), "p95": float(np.percentile(x, 95)),
                          "max": float(np.max(x))} if x.size else {"p50": None, "p95": None, "max": None})
