@@ -94,9 +94,11 @@ def test_an_added_estimator_gets_its_column_and_changes_no_other(tmp_path):
     estimators = build_observers(CFG, design_estimators(CFG, load_tcu_actuator_model(CFG))) + [_ZeroEstimator()]
     more = run_lockstep(CFG, scenario, str(tmp_path), estimators=estimators)
     on_disk = read_signals_csv(str(tmp_path / "signals.csv"))
-    # after the log-only estimates, before the status codes (adaptive_status) and the tail (9 columns)
-    assert list(more.signals) == list(on_disk) == list(plain.signals)[:-10] + ["pressure_zero_bar"] + \
-        list(plain.signals)[-10:]
+    # after the log-only estimates, before the reference model beside the scheduled predictor (pressure_ref_bar,
+    # the default model), the status codes (adaptive_status) and the tail (9 columns)
+    columns = list(plain.signals)
+    assert columns[-11:-9] == ["pressure_ref_bar", "adaptive_status"]
+    assert list(more.signals) == list(on_disk) == columns[:-11] + ["pressure_zero_bar"] + columns[-11:]
     started = on_disk["inputs_valid"] > 0
     assert (on_disk["pressure_zero_bar"][started] == 0.0).all()
     for name, values in plain.signals.items():  # the file holds 6 significant digits
