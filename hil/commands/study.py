@@ -1,6 +1,7 @@
 """``hil study paper | montecarlo | tradeoff | diagnosis``: batch studies in lockstep."""
 from __future__ import annotations
 
+from hil.engines.batch import BATCH_ENGINE, ENGINES
 from hil.studies.diagnosis import FAULT_PROFILES, FAULT_VARIATIONS, HEALTHY_SCENARIOS, run_diagnosis
 from hil.studies.paper import PAPER_SCENARIOS, run_montecarlo, run_paper, run_tradeoff
 
@@ -25,6 +26,9 @@ def add_subparser(subparsers) -> None:
     q.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")
     q.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the draws on this dask.distributed scheduler's workers (extra [dask]) instead of --jobs here")
+    q.add_argument("--engine", choices=ENGINES, default=BATCH_ENGINE,
+                   help="batch: the nodes on DBC-quantised signals, no frames (default; hil.engines.batch); "
+                        "lockstep: each draw a full lockstep run with CAN frames")
     q.set_defaults(func=run_montecarlo)
     q = sub.add_parser("tradeoff", help="observer design sweep (p11 scale x eps) -> tradeoff.json")
     q.add_argument("--out", required=True, help="directory for tradeoff.json")

@@ -19,10 +19,11 @@ import sys
 import numpy as np
 
 from hil.core import metrics, recorder
-from hil.core.config import load_bench_config
+from hil.core.config import ConfigError, load_bench_config
 from hil.core.extras import available, plot_skipped
 from hil.core.progress import Progress
 from hil.core.scenario import load_scenario
+from hil.engines.batch import BATCH_ENGINE, LOCKSTEP_ENGINE, BatchEngine, batch_problem, vehicle_chunks
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
 
@@ -275,12 +276,8 @@ def montecarlo_jobs(cfg, config_path: str | None, scenario_name: str, duration_s
     return [(config_path, scenario_name, duration_s, _draw(rng, cfg, spread_rng)) for _ in range(draws)]
 
 
-def run_draw(job) -> dict:
-    """One car of the Monte Carlo study in lockstep: its draw and the estimators' RMS (top level: it is pickled)."""
-    config_path, scenario_name, duration_s, draw = job
-
-    cfg = load_bench_config(config_path)
-    base = load_scenario(scenario_name)
+def draw_scenario(base, draw: dict, duration_s: float):
+    """The scenario of one car: ``base`` for ``duration_s`` (s) with the draw's plant (and actuator unit)."""
     plant = {"clutch": {"friction_coefficient": draw["friction_coefficient"],
                         "damping_nms_per_rad": draw["damping_nms_per_rad"]},
              "vehicle": {"passengers_kg": draw["passengers_kg"]},
@@ -289,19 +286,58 @@ def run_draw(job) -> dict:
     if "oil_temp_degC" in draw:
         plant["actuator"] = {"oil_temp_degC": draw["oil_temp_degC"]}
         variations = (draw["actuator_unit"],) if draw["actuator_unit"] else ()
-    scenario = dataclasses.replace(base, duration_s=duration_s, variations=variations, plant=plant)
-    m = estimator_metrics(run_lockstep(cfg, scenario, None).summary)
+    return dataclasses.replace(base, duration_s=duration_s, variations=variations, plant=plant)
+
+
+def draw_figures(draw: dict, summary: dict) -> dict:
+    """A car's record in montecarlo.json: its draw and its estimators' RMS (bar), from its run's summary."""
+    m = estimator_metrics(summary)
     reference = SCHEDULED_REFERENCE_ESTIMATOR if SCHEDULED_REFERENCE_ESTIMATOR in m["estimators"] else REFERENCE_ESTIMATOR
     return {**draw, **{f"rms_{key}": (m["estimators"].get(name) or {}).get("rms_bar") for name, key in STUDY_NAMES},
             "rms_reference": m["estimators"][reference]["rms_bar"], "diverged": m["diverged"]}
 
 
+def run_draw(job) -> dict:
+    """One car of the Monte Carlo study in lockstep (``--engine lockstep``; top level: it is pickled)."""
+    config_path, scenario_name, duration_s, draw = job
+    scenario = draw_scenario(load_scenario(scenario_name), draw, duration_s)
+    return draw_figures(draw, run_lockstep(load_bench_config(config_path), scenario, None).summary)
+
+
+def run_draws_batch(chunk: list) -> list[dict]:
+    """A chunk of cars on the batch engine (``hil.engines.batch``), one after the other in this process, the
+    config and scenario read once (top level: it is pickled)."""
+    engine, configs, bases, out = BatchEngine(), {}, {}, []
+    for config_path, scenario_name, duration_s, draw in chunk:
+        if config_path not in configs:
+            configs[config_path] = load_bench_config(config_path)
+        if scenario_name not in bases:
+            bases[scenario_name] = load_scenario(scenario_name)
+        scenario = draw_scenario(bases[scenario_name], draw, duration_s)
+        out.append(draw_figures(draw, engine.run(configs[config_path], scenario).summary))
+    return out
+
+
+def montecarlo_draws(jobs: list, engine: str, max_workers: int | None, scheduler: str | None = None,
+                     progress: bool = True) -> tuple[list[dict], int]:
+    """Every car's record, in the order of ``jobs``, on ``engine`` (``batch`` or ``lockstep``), and the workers."""
+    if engine == LOCKSTEP_ENGINE:
+        return map_runs(run_draw, jobs, max_workers, scheduler=scheduler,
+                        progress_label="study montecarlo (draws)" if progress else None)
+    chunks, workers = map_runs(run_draws_batch, vehicle_chunks(jobs, max_workers), max_workers, scheduler=scheduler,
+                               progress_label="study montecarlo (chunks of draws)" if progress else None)
+    return [d for chunk in chunks for d in chunk], workers
+
+
 def run_montecarlo(args) -> int:
     cfg = load_bench_config(args.config)
     spread = bool(getattr(args, "actuator_spread", False))
+    engine = getattr(args, "engine", BATCH_ENGINE)
+    problem = batch_problem(load_scenario(args.scenario)) if engine == BATCH_ENGINE else None
+    if problem:
+        raise ConfigError(problem)
     jobs = montecarlo_jobs(cfg, args.config, args.scenario, args.duration, args.draws, args.seed, spread)
-    draws, _ = map_runs(run_draw, jobs, args.jobs, scheduler=getattr(args, "scheduler", None),
-                        progress_label="study montecarlo (draws)")
+    draws, _ = montecarlo_draws(jobs, engine, args.jobs, getattr(args, "scheduler", None))
     summary = {}
     # rms_predictor: the TCU's predictor (scheduled by oil temperature where its model is); rms_reference: the
     # fixed reference predictor (``ref`` beside a scheduled one, else the predictor itself)
@@ -312,7 +348,7 @@ def run_montecarlo(args) -> int:
     diverged = int(sum(d["diverged"] for d in draws))
     p95_default = summary["rms_observer"]["p95"]
     result = {"scenario": args.scenario, "duration_s": args.duration, "draws": args.draws, "seed": args.seed,
-              "actuator_spread": spread, "diverged": diverged, "summary": summary,
+              "actuator_spread": spread, "engine": engine, "diverged": diverged, "summary": summary,
               # issue 10's Monte Carlo targets (meant with --actuator-spread --draws 1000)
               "acceptance": {"no_draw_diverged": diverged == 0,
                              "p95_rms_default_le_0p1_bar": p95_default is not None and p95_default <= 0.1},
