@@ -10,11 +10,13 @@ A plan names scenarios and, optionally, grid axes; every combination is one run:
       strong-gains: {observer: {p11_scale: 10}}
     duration_s: 10                                # optional, for every run
     keep_runs: true                               # optional: each run's directory under DIR/runs/
+    headline: ratio_observer_predictor            # optional: the figure batch.png shows per run (default)
 
 Per run, ``batch.json`` holds its key figures (the estimators' MSE and within-0.1-bar share over the
 estimation window of ``hil.core.metrics``, the same as the run's summary.json; every estimator's figures
 under ``estimators``; slip error, frames, E2E fail-safe entries, diagnosis) and the scenario's ``checks:`` results;
-``batch.csv`` is the same as one row per run, for a spreadsheet or pandas. Runs are deterministic
+``batch.csv`` is the same as one row per run, for a spreadsheet or pandas; ``batch.png`` (matplotlib) one bar per run
+of the plan's ``headline`` figure and every estimator's RMS (``hil.core.batch_plot``). Runs are deterministic
 (lockstep), so a batch gives the same numbers on every machine, with any ``--jobs`` and on a dask cluster
 (``--scheduler tcp://HOST:PORT``, ``hil.engines.pool``). Exit 1 if any
 run fails a check, 2 on a bad plan (all of it is checked before the first run).
@@ -27,9 +29,11 @@ import math
 import os
 
 from hil.core import recorder
+from hil.core.batch_plot import DEFAULT_HEADLINE, HEADLINE_UNITS, batch_plot_data, plot_batch
 from hil.core.checks import bench_checks, evaluate
 from hil.core.config import ConfigError, load_bench_config, read_yaml, with_overrides
 from hil.core.config_loader import find_file
+from hil.core.extras import available, plot_skipped
 from hil.core.faults import check_faults
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import duration_problem, load_scenario
@@ -38,7 +42,7 @@ from hil.engines.pool import map_runs
 from hil.studies.paper import estimator_metrics
 from tcc_can.codec import Codec
 
-PLAN_KEYS = ("name", "scenarios", "variations", "configs", "duration_s", "keep_runs")
+PLAN_KEYS = ("name", "scenarios", "variations", "configs", "duration_s", "keep_runs", "headline")
 CSV_COLUMNS = ("run", "scenario", "variations", "config", "mse_observer", "mse_luenberger", "mse_predictor",
                "mse_kalman", "ratio_observer_predictor", "frac_within_0p1_bar", "slip_rms_rpm",
                "slip_steady_rms_rpm", "frames_rejected", "failsafe_entries", "diagnosis_state", "checks_failed")
@@ -47,7 +51,8 @@ CSV_COLUMNS = ("run", "scenario", "variations", "config", "mse_observer", "mse_l
 
 
 def load_plan(path: str) -> dict:
-    """Read and check a plan; returns ``{"name", "jobs": [...], "keep_runs"}``; errors name ``PLAN: key``."""
+    """Read and check a plan; returns ``{"name", "jobs": [...], "keep_runs", "headline"}``; errors name
+    ``PLAN: key``."""
 
     data = read_yaml(find_file(path))  # a plan file, or a packaged one (configs/batch/...)
     unknown = sorted(set(data) - set(PLAN_KEYS))
@@ -67,6 +72,9 @@ def load_plan(path: str) -> dict:
     if duration is not None and (isinstance(duration, bool) or not isinstance(duration, (int, float))
                                  or not 0 < duration < math.inf):
         raise ConfigError(f"{path}: duration_s: expected a time > 0 s, finite, got {duration!r}")
+    headline = data.get("headline", DEFAULT_HEADLINE)
+    if headline not in HEADLINE_UNITS:
+        raise ConfigError(f"{path}: headline: {headline!r} is not a run figure (known: {', '.join(HEADLINE_UNITS)})")
     jobs = []
     for scenario_name in scenarios:
         scenario = load_scenario(scenario_name)
@@ -80,7 +88,7 @@ def load_plan(path: str) -> dict:
     if len(set(names)) != len(names):
         raise ConfigError(f"{path}: two runs would be named alike (a scenario listed twice?)")
     return {"name": str(data.get("name", os.path.splitext(os.path.basename(path))[0])), "jobs": jobs,
-            "keep_runs": bool(data.get("keep_runs", False))}
+            "keep_runs": bool(data.get("keep_runs", False)), "headline": headline}
 
 
 def _prepare(config_path: str | None, plan_path: str, job: dict):
@@ -143,8 +151,9 @@ def run_batch_cmd(args) -> int:
     work = [(args.config, args.plan, job, keep and os.path.join(keep, job["run"])) for job in plan["jobs"]]
     results, workers = map_runs(run_job, work, args.jobs, scheduler=args.scheduler, progress_label="batch (runs)")
     os.makedirs(args.out, exist_ok=True)
-    recorder.write_json(os.path.join(args.out, "batch.json"),
-                        {"plan": plan["name"], "plan_file": os.path.abspath(args.plan), "runs": results})
+    batch = {"plan": plan["name"], "plan_file": os.path.abspath(args.plan), "headline": plan["headline"],
+             "runs": results}
+    recorder.write_json(os.path.join(args.out, "batch.json"), batch)
     with open(os.path.join(args.out, "batch.csv"), "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)
         writer.writerow(CSV_COLUMNS)
@@ -160,13 +169,18 @@ def run_batch_cmd(args) -> int:
               f"{'FAIL: ' + '; '.join(r['checks_failed']) if r['checks_failed'] else 'pass'}")
     print(f"{len(results)} runs ({workers} workers), {len(failed)} failed a check; written "
           f"{os.path.join(args.out, 'batch.json')} and batch.csv")
+    plot_path = os.path.join(args.out, "batch.png")
+    if available("matplotlib"):
+        plot_batch(batch_plot_data(batch), plot_path, f"batch {plan['name']}: {plan['headline']} per run")
+    else:
+        print(plot_skipped(plot_path))
     return 1 if failed else 0
 
 
 def add_subparser(subparsers) -> None:
     p = subparsers.add_parser("batch", help="a grid of lockstep runs from a plan, in parallel -> batch.json, batch.csv")
     p.add_argument("plan", help="plan YAML: scenarios and optional variations / configs axes")
-    p.add_argument("--out", required=True, help="directory for batch.json, batch.csv and the runs")
+    p.add_argument("--out", required=True, help="directory for batch.json, batch.csv, batch.png and the runs")
     p.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run on this dask.distributed scheduler's workers (extra [dask]) instead of --jobs here")

@@ -60,6 +60,7 @@ import yaml
 from hil.core.bench_pressure import BenchPressureRecord
 from hil.core.config import load_bench_config
 from hil.core.extras import available, plot_skipped
+from hil.core.identification_plot import identification_plot_data, plot_identification
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import load_scenario, with_duration
 from hil.engines.lockstep import run_lockstep
@@ -293,7 +294,7 @@ def identify_once(args, cfg, out: str) -> int:
     _print(result, steady, path, notes, truth_metrics, measurement)
     plot_path = os.path.join(out, "identification.png")
     if available("matplotlib"):
-        _plot(result, steady, fit_u, fit_p, val_u, val_p, plot_path)
+        plot_identification(identification_plot_data(result, steady, val_u, val_p), plot_path)
     else:
         print(plot_skipped(plot_path))
     return 0
@@ -370,45 +371,6 @@ def _print(result, steady, path, notes, truth_metrics=None, measurement=None) ->
             print(f"  model - plant at {d} % duty (bar): " + ", ".join(f"{k} {v:+.3f}" for k, v in errs.items()))
     for note in list(result.notes) + notes:
         print(f"note: {note}")
-
-
-def _plot(result, steady, fit_u, fit_p, val_u, val_p, path) -> None:
-    import matplotlib  # optional extra [plot], heavy: imported only when a plot is drawn
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, 1, figsize=(9, 10))
-    t = np.arange(len(val_u)) * result.sample_time_s
-    axes[0].plot(t, val_p, "k", lw=1, label="measured (validation)")
-    for name, mdl in (("reduced", result.reduced.model), ("hammerstein", result.hammerstein)):
-        axes[0].plot(t, ident.simulate(mdl, val_u, val_p), lw=1, label=f"{name} (simulation)")
-    axes[0].set_xlabel("t [s]")
-    axes[0].set_ylabel("P_c [bar]")
-    axes[0].legend()
-    axes[0].grid(True)
-    f = np.linspace(0.05, 15.0, 300)
-    for name, mdl in (("ARX(10,10)", result.arx), ("reduced", result.reduced.model), ("Hammerstein", result.hammerstein)):
-        axes[1].plot(f, 20 * np.log10(np.abs(ident.frequency_response(mdl, f)) + 1e-12), label=name)
-    axes[1].axvline(10.0, color="grey", ls=":")
-    axes[1].set_xlabel("f [Hz]")
-    axes[1].set_ylabel("|G| [dB]")
-    axes[1].legend()
-    axes[1].grid(True)
-    if steady is not None:
-        axes[2].plot(steady["duty_pct"], steady["measured_bar"], "k", label="plant steady-state map")
-        for name in ("arx10", "reduced", "hammerstein"):
-            axes[2].plot(steady["duty_pct"], steady[name], label=name)
-        if result.static_experiment is not None:
-            se = result.static_experiment
-            axes[2].plot(se["duty_pct"], se["pressure_bar"], "k.", label="staircase (measured)")
-        axes[2].set_xlabel("duty [%]")
-        axes[2].set_ylabel("P_c [bar]")
-        axes[2].legend()
-        axes[2].grid(True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
 
 
 def add_subparser(subparsers) -> None:

@@ -36,7 +36,9 @@ def failsafe_spans(signals: dict[str, np.ndarray]) -> list[tuple[float, float]]:
     return spans
 
 
-def _limits(values: list[np.ndarray], floor: float) -> tuple[float, float]:
+def y_limits(values: list[np.ndarray], floor: float) -> tuple[float, float]:
+    """A y range ``(lo, hi)`` holding 99 % of the finite ``values`` (0.5-99.5 percentiles) with a margin of at
+    least ``floor`` (in their unit): drawn from the scored window, a start transient does not set the scale."""
     finite = np.concatenate([v[np.isfinite(v)] for v in values]) if values else np.empty(0)
     if finite.size == 0:
         return -floor, floor
@@ -69,7 +71,7 @@ def plot_run(signals: dict[str, np.ndarray], path: str, title: str) -> None:
     for name, values in estimates.items():
         ax_p.plot(t, values, lw=0.9, label=LABELS.get(name, name))
     if scored:
-        ax_p.set_ylim(*_limits([truth[window], *(v[window] for v in estimates.values())], 0.1))
+        ax_p.set_ylim(*y_limits([truth[window], *(v[window] for v in estimates.values())], 0.1))
     ax_p.set_ylabel("pressure bar")
     next_row = 2
     if scored:
@@ -81,7 +83,7 @@ def plot_run(signals: dict[str, np.ndarray], path: str, title: str) -> None:
         for name, error in errors.items():
             ax_err.plot(t, error, lw=0.8, label=LABELS.get(name, name))
         ax_err.axhline(0.0, color="k", lw=0.6)
-        ax_err.set_ylim(*_limits([e[window] for e in errors.values()], 0.15))
+        ax_err.set_ylim(*y_limits([e[window] for e in errors.values()], 0.15))
         ax_err.set_ylabel("error bar")
     ax_duty = axes[next_row]
     next_row += 1

@@ -18,8 +18,10 @@ import os
 
 from hil.core import recorder
 from hil.core.config import load_bench_config
+from hil.core.extras import available, plot_skipped
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
+from hil.studies.diagnosis_plot import diagnosis_plot_data, plot_diagnosis
 
 HEALTHY_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "passenger-load", "initial-error",
                      "slip-steps")
@@ -28,8 +30,13 @@ FAULT_VARIATIONS = ("actuator_leak", "actuator_leak_severe", "actuator_sticky", 
                     "actuator_weak_supply")
 
 
-def _run(cfg, scenario, out_dir: str | None) -> dict:
+MONITOR_COLUMNS = ("t_s", "diag_ratio", "diag_state")  # what diagnosis.png draws of each run
+
+
+def _run(cfg, scenario, out_dir: str | None, traces: dict) -> dict:
+    """One run's record for diagnosis.json; its monitor columns go to ``traces[scenario.name]``."""
     result = run_lockstep(cfg, scenario, out_dir)
+    traces[scenario.name] = {c: result.signals[c] for c in MONITOR_COLUMNS}
     diag = result.summary["diagnosis"] or {}
     predictor = result.summary["pressure_error_bar"]["estimators"].get("pred") or {}
     return {"confirmed": diag.get("state") == "CONFIRMED", "confirmed_at_s": diag.get("confirmed_at_s"),
@@ -45,10 +52,11 @@ def run_diagnosis(args) -> int:
     if unknown:
         raise ValueError(f"--faults: no variation named {unknown[0]!r} in the config's variations")
     keep = os.path.join(args.out, "runs") if args.keep_runs else None
-    healthy = {}
+    healthy: dict[str, dict] = {}
+    traces: dict[str, dict] = {}
     for name in args.healthy:
         scenario = load_scenario(name)
-        healthy[scenario.name] = _run(cfg, scenario, keep and os.path.join(keep, scenario.name))
+        healthy[scenario.name] = _run(cfg, scenario, keep and os.path.join(keep, scenario.name), traces)
     faults = {}
     for profile in args.profiles:
         base = load_scenario(profile)
@@ -56,7 +64,7 @@ def run_diagnosis(args) -> int:
             scenario = dataclasses.replace(base, name=f"{variation}@{base.name}",
                                            variations=tuple(base.variations) + (variation,))
             faults[scenario.name] = {"variation": variation, "profile": base.name,
-                                     **_run(cfg, scenario, keep and os.path.join(keep, scenario.name))}
+                                     **_run(cfg, scenario, keep and os.path.join(keep, scenario.name), traces)}
     false_alarms = sum(1 for r in healthy.values() if r["confirmed"])
     detected = sum(1 for r in faults.values() if r["confirmed"])
     result = {"healthy": healthy, "faults": faults, "false_alarms": false_alarms, "detected": detected,
@@ -76,4 +84,9 @@ def run_diagnosis(args) -> int:
               f"{fmt(r['max_ratio'], '.2f'):>14} {fmt(r['predictor_rms_bar'], '.3f'):>13}")
     print(f"false alarms {false_alarms} of {len(healthy)} healthy runs; detected {detected} of {len(faults)} "
           f"fault runs; written {os.path.join(args.out, 'diagnosis.json')}")
+    plot_path = os.path.join(args.out, "diagnosis.png")
+    if available("matplotlib"):
+        plot_diagnosis(diagnosis_plot_data(healthy, faults, traces), plot_path)
+    else:
+        print(plot_skipped(plot_path))
     return 1 if false_alarms else 0
