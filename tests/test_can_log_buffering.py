@@ -1,8 +1,14 @@
-"""The CAN log off the cycle path: a frame is only kept until the once-a-second flush, and the file is
-byte for byte what writing every frame at once and committing at the same frames gives."""
+"""The CAN log off the cycle path: a frame is only kept until a flush, which writes in time order what is
+older than the reorder window (0.1 s before the newest frame); the file is byte for byte what writing every
+frame at once, in time order, and committing at the same frames gives."""
+import random
+
 import can
+import numpy as np
 
 from hil.core import recorder
+
+WINDOW_S = recorder.REORDER_WINDOW_S
 
 
 def _frames(n, t0=50.0, period_s=0.002):
@@ -16,14 +22,15 @@ def test_frames_reach_the_writer_only_at_a_flush(tmp_path, monkeypatch):
     monkeypatch.setattr(recorder.DurableBLFWriter, "on_message_received",
                         lambda self, msg: (written.append(msg.timestamp), original(self, msg)))
     log = recorder.CanLog(str(tmp_path / "can.blf"))
-    frames = _frames(1200)  # 2.4 s at 500 frames/s: flushes at the first frame, then about 1 s and 2 s later
-    counts = []
+    frames = _frames(1200)  # 2.4 s at 500 frames/s: flushes at the first frame (nothing older than the window),
+    counts = []             # then when the newest frame is 1 s after what the last one wrote: 50.9 s, 51.8 s
     for msg in frames:
         log.on_message_received(msg)
         counts.append(len(written))
     steps = [i for i in range(len(counts)) if counts[i] != (counts[i - 1] if i else 0)]
-    assert steps == [0, 500, 1000] or steps == [0, 501, 1001]  # 1.0 s of frame time (float rounding)
-    assert all(counts[i] == i + 1 for i in steps)  # each flush writes every frame kept so far
+    assert steps == [450, 900] or steps == [451, 901]  # 0.9 s and 1.8 s of frame time (float rounding)
+    for i in steps:  # each flush writes every frame kept so far that is older than the window, none younger
+        assert counts[i] == sum(m.timestamp <= frames[i].timestamp - WINDOW_S for m in frames)
     log.stop()
     assert written == [m.timestamp for m in frames]
 
@@ -35,13 +42,49 @@ def test_file_bytes_equal_writing_each_frame_at_once(tmp_path):
         log.on_message_received(msg)
     log.stop()
     direct = recorder.DurableBLFWriter(str(tmp_path / "direct.blf"))
-    next_flush = -1e9
-    for msg in _frames(1700):
+    next_flush, n_written = -1e9, 0
+    reference = _frames(1700)
+    for msg in reference:
+        if msg.timestamp >= next_flush:  # a flush: the frames up to the window before this one, then commit
+            while n_written < len(reference) and reference[n_written].timestamp <= msg.timestamp - WINDOW_S:
+                reference[n_written].channel = None
+                direct.on_message_received(reference[n_written])
+                n_written += 1
+            if n_written:
+                direct.commit()
+            next_flush = msg.timestamp - WINDOW_S + recorder.FLUSH_EVERY_S
+    for msg in reference[n_written:]:
         msg.channel = None
         direct.on_message_received(msg)
-        if msg.timestamp >= next_flush:
-            direct.commit()
-            next_flush = msg.timestamp + recorder.FLUSH_EVERY_S
     direct.stop()
     assert (tmp_path / "buffered.blf").read_bytes() == (tmp_path / "direct.blf").read_bytes()
     assert len(list(can.BLFReader(str(tmp_path / "buffered.blf")))) == 1700
+
+
+def test_frames_that_come_out_of_time_order_are_written_in_it(tmp_path):
+    """Frames handed over up to 50 ms out of order (less than the window) are written sorted, the equal ones in
+    the order they came; none is counted late."""
+    frames = _frames(3000, t0=1_800_000_000.0)
+    rng = random.Random(7)
+    shuffled = sorted(frames, key=lambda m: m.timestamp + rng.uniform(0.0, 0.05))
+    log = recorder.CanLog(str(tmp_path / "can.blf"))
+    for msg in shuffled:
+        log.on_message_received(msg)
+    log.stop()
+    read = list(can.BLFReader(str(tmp_path / "can.blf")))
+    assert [(m.arbitration_id, bytes(m.data)) for m in read] == [(m.arbitration_id, bytes(m.data)) for m in frames]
+    assert np.all(np.diff([m.timestamp for m in read]) >= 0) and log.late_frames == 0
+
+
+def test_a_frame_later_than_the_window_is_kept_and_counted(tmp_path):
+    frames = _frames(1500, t0=1_800_000_000.0)  # 3 s
+    late = frames.pop(100)  # stamped at 50.2 s, handed over last
+    log = recorder.CanLog(str(tmp_path / "can.blf"))
+    for msg in [*frames, late]:
+        log.on_message_received(msg)
+    log.stop()
+    read = list(can.BLFReader(str(tmp_path / "can.blf")))
+    assert len(read) == 1500 and log.late_frames == 1
+    times = np.array([m.timestamp for m in read])
+    back = np.flatnonzero(np.diff(times) < 0) + 1
+    assert len(back) == 1 and abs(times[back[0]] - late.timestamp) < 1e-5  # at its own time: one step back

@@ -63,13 +63,18 @@ def test_can_log_is_a_readable_blf_file_with_absolute_times_while_it_is_written(
     assert len(list(can.BLFReader(str(tmp_path / "can.blf")))) == len(frames)
 
 
-def test_can_log_commits_at_its_first_frame_then_once_a_second_of_frame_time(tmp_path, monkeypatch):
+def test_can_log_commits_once_a_second_of_frame_time_after_what_it_wrote(tmp_path, monkeypatch):
+    """A flush writes the frames up to REORDER_WINDOW_S (0.1 s) before the newest (the first flush, at the
+    first frame, none: no file, no commit), the next comes when the newest frame is 1 s after that: commits
+    0.9 s of frame time apart (the first frame at or after each due time), so at most 1 s is ever unwritten."""
     committed_at = []
     log = recorder.CanLog(str(tmp_path / "can.blf"))
     for msg in _frames(100.0, 2000):  # 4 s at 500 frames/s
         monkeypatch.setattr(recorder.DurableBLFWriter, "commit", lambda self, t=msg.timestamp: committed_at.append(t))
         log.on_message_received(msg)
-    assert committed_at == pytest.approx([100.0, 101.0, 102.0, 103.0])
+    assert len(committed_at) == 4 and committed_at[0] == pytest.approx(100.9)
+    gaps = np.diff(committed_at)
+    assert np.all(gaps >= 0.9 - 1e-9) and np.all(gaps <= 0.9 + 0.002 + 1e-9)
 
 
 # -- children die with their parent ----------------------------------------------------------------------

@@ -17,7 +17,8 @@ lost. Kinds (what the receiver's E2E check then sees):
                   a frame after the window waits behind the delayed ones
 
 A delayed frame goes out at the first send of its node at or after its due time (node time): the delay is
-quantised to the sender's period (10 ms), as the receiver reads once a cycle anyway.
+quantised to the sender's period (10 ms), as the receiver reads once a cycle anyway. It goes out with the
+timestamp of that send (the time it is on the wire), so the logs stay in time order.
 (``kind: flood`` entries are a foreign sender's frames, not faults of the bench's: ``hil.core.flood``.)
 
 (``kind: kill`` entries are faults of a node's process, not of its frames: ``hil.core.node_faults``.)
@@ -219,6 +220,8 @@ class FaultInjectingBus(can.BusABC):
         name = self._names.get(msg.arbitration_id)
         t_s = self.clock.node_time_s
         frames = self.injector.due(t_s)
+        for frame in frames:  # a delayed frame is on the wire now: its timestamp is this send's, as a log sees it
+            frame.timestamp = msg.timestamp
         frames += (msg,) if name is None else self.injector.apply(name, msg, t_s)
         for frame in frames:
             self.bus.send(frame, timeout)

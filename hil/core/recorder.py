@@ -1,6 +1,7 @@
-"""Run directory: ``can.blf`` (python-can's writer, crash-safe), ``signals.csv`` read back, ``summary.json`` written.
+"""Run directory: the CAN logs (python-can's writers, crash-safe), ``signals.csv`` read back, ``summary.json``.
 
-``signals.csv`` itself (one row per TCU cycle) is written as the run goes by ``hil.core.signal_log``.
+``signals.csv`` itself (one row per TCU cycle) is written as the run goes by ``hil.core.signal_log``; the MF4
+measurement file (decoded channels and ``signals.csv``) is made from them at the end (``hil.core.mf4_export``).
 """
 from __future__ import annotations
 
@@ -8,14 +9,61 @@ import csv
 import json
 import math
 import os
+from collections.abc import Sequence
 
 import can
 import numpy as np
 
 from tcc_can.codec import IGNORE_REASONS
 
+CAN_LOG_STEM = "can"
 CAN_LOG_FILE = "can.blf"
+STREAMED_FORMATS = ("blf", "asc", "log")  # CAN logs written as the run goes, by python-can's writers
+MF4_FORMAT = "mf4"  # made at the end from can.blf and signals.csv (hil.core.mf4_export)
+LOG_FORMATS = (*STREAMED_FORMATS, MF4_FORMAT)
+DEFAULT_LOG_FORMATS = ("blf",)
 FLUSH_EVERY_S = 1.0  # the CAN log reaches the file at least once a second of frame time
+# how much later than a frame stamped after it a frame may reach the log and still be written in time order:
+# a node reads the frames that reached the wire while it computed at its next cycle, after it logged what it
+# sent (by up to a cycle, 10 ms, plus a stall); a python-can-remote server's threads stamp and deliver the
+# frames of two senders in either order (by up to the interpreter's 5 ms thread switch)
+REORDER_WINDOW_S = 0.1
+
+
+def parse_log_formats(text: str) -> tuple[str, ...]:
+    """``"blf,asc"`` -> ``("blf", "asc")``: the formats of ``--log-format``, each once, in ``LOG_FORMATS``
+    order; ``ValueError`` naming an unknown one."""
+    names = [name.strip().lower() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in LOG_FORMATS]
+    if unknown or not names:
+        raise ValueError(f"--log-format: {', '.join(unknown) or repr(text)}: expected a comma-separated list of "
+                         f"{', '.join(LOG_FORMATS)}")
+    return tuple(name for name in LOG_FORMATS if name in names)
+
+
+def streamed_formats(formats: Sequence[str]) -> tuple[str, ...]:
+    """The CAN logs written as the run goes for ``formats``: the streamed ones asked for, and ``blf`` when
+    ``mf4`` is (the MF4 is made from can.blf at the end)."""
+    wanted = set(formats) | ({"blf"} if MF4_FORMAT in formats else set())
+    return tuple(name for name in STREAMED_FORMATS if name in wanted)
+
+
+def can_log_paths(out_dir: str, formats: Sequence[str] = DEFAULT_LOG_FORMATS) -> list[str]:
+    """``[out_dir/can.blf, out_dir/can.asc, ...]``: the streamed CAN logs of ``formats``."""
+    return [os.path.join(out_dir, f"{CAN_LOG_STEM}.{name}") for name in streamed_formats(formats)]
+
+
+def _open_writer(path: str) -> can.Listener:
+    """python-can's writer for ``path``'s extension: BLF (``DurableBLFWriter``), ASC, candump ``.log``, or
+    whatever ``can.Logger`` picks for another one."""
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix == ".blf":
+        return DurableBLFWriter(path)
+    if suffix == ".asc":
+        return can.ASCWriter(path)
+    if suffix == ".log":
+        return can.CanutilsLogWriter(path)
+    return can.Logger(path)
 
 
 class DurableBLFWriter(can.BLFWriter):
@@ -40,64 +88,105 @@ class DurableBLFWriter(can.BLFWriter):
         self.file.flush()  # to the operating system: what a killed process wrote stays
 
 
-class CanLog(can.Listener):
-    """The bench's CAN log: python-can's writer for the file's extension (BLF, ASC, candump .log...).
+def _timestamp(msg: can.Message) -> float:
+    return msg.timestamp
 
-    The file is opened with the first frame, so a bench that fails to build leaves none behind. The bench
-    is one bus, logged as channel 1: a transport's channel name (a virtual channel, a python-can-remote URL)
-    is dropped, since BLF would read trailing digits of it as a channel number. Off the cycle path: a frame
-    is only kept (appended to a list); the writer packs, compresses and writes what was kept when it is
-    flushed, at the first frame and then at the first frame ``flush_every_s`` of frame time after the last
-    flush. Crash-safe as before: each flush leaves the file complete (a BLF file with its header,
-    ``DurableBLFWriter``; a text log flushed), so a killed node loses at most the last second and leaves a
-    readable file with absolute timestamps. The file's bytes are what writing each frame at once gives.
+
+class CanLog(can.Listener):
+    """The bench's CAN log: one file per path in ``paths`` (``can.blf``, ``can.asc``, ``can.log``), each
+    written by python-can's writer for its extension (``_open_writer``), the same frames in each. A frame
+    keeps its direction: ``is_rx`` False for a frame the node sent (``LoggedBus`` marks it), so BLF's
+    direction flag, ASC's ``Tx``/``Rx`` and candump's ``T``/``R`` say who sent it.
+
+    Time order: frames come in the order the node sees them, which is not always the order of their
+    timestamps (``REORDER_WINDOW_S``: a received frame stamped on the wire before the node's own frame of a
+    cycle is read after it). Off the cycle path, a frame is only kept (appended to a list); a flush writes,
+    in time order (a stable sort: frames of equal time keep the order they came in), the frames stamped at
+    least ``reorder_window_s`` before the newest one, and keeps the others for the next flush. So every
+    file's timestamps never step back; a frame that comes later still than that is written all the same,
+    out of order, and counted (``late_frames``).
+
+    Flushes: at the first frame, then whenever the newest frame is ``flush_every_s`` after what the last
+    flush wrote up to. Crash-safe: each flush leaves every file complete (a BLF file with its header,
+    ``DurableBLFWriter``; a text log flushed), so a killed node loses at most the last ``flush_every_s`` of
+    frame time and leaves readable files with absolute timestamps. The bench is one bus, logged as
+    channel 1: a transport's channel name (a virtual channel, a python-can-remote URL) is dropped, since BLF
+    would read trailing digits of it as a channel number. The files are opened with the first frame
+    written, so a bench that fails to build leaves none behind.
     """
 
-    def __init__(self, path: str, flush_every_s: float = FLUSH_EVERY_S):
-        self.path = path
+    def __init__(self, paths: str | Sequence[str], flush_every_s: float = FLUSH_EVERY_S,
+                 reorder_window_s: float = REORDER_WINDOW_S):
+        self.paths = [paths] if isinstance(paths, str) else list(paths)
+        if not self.paths:
+            raise ValueError("CanLog needs at least one file")
+        self.path = self.paths[0]
         self.flush_every_s = flush_every_s
-        self.writer: can.Listener | None = None
-        self._next_flush_s = -math.inf
+        self.reorder_window_s = reorder_window_s
+        self.writers: list[can.Listener] = []
+        self.late_frames = 0  # frames written out of time order: they came after a later one was written
         self._pending: list[can.Message] = []
+        self._newest_s = -math.inf  # the latest timestamp seen
+        self._next_flush_s = -math.inf
+        self._written_to_s = -math.inf  # the timestamp of the last frame written
 
     def on_message_received(self, msg: can.Message) -> None:
         msg.channel = None
         self._pending.append(msg)
-        if msg.timestamp >= self._next_flush_s:
-            self.flush()
-            self._next_flush_s = msg.timestamp + self.flush_every_s
+        if msg.timestamp > self._newest_s:
+            self._newest_s = msg.timestamp
+            if msg.timestamp >= self._next_flush_s:
+                self.flush()
 
-    def _write_pending(self) -> None:
-        if not self._pending:
+    def _write_pending(self, up_to_s: float) -> None:
+        """Write the kept frames stamped up to ``up_to_s`` (s), in time order; keep the rest."""
+        pending = self._pending
+        if not pending:
             return
-        if self.writer is None:
-            self.writer = DurableBLFWriter(self.path) if self.path.lower().endswith(".blf") else can.Logger(self.path)
-        write = self.writer.on_message_received
-        for msg in self._pending:
-            write(msg)
-        self._pending = []
+        pending.sort(key=_timestamp)
+        n = 0
+        while n < len(pending) and pending[n].timestamp <= up_to_s:
+            n += 1
+        if n == 0:
+            return
+        ready, self._pending = pending[:n], pending[n:]
+        late = 0
+        while late < n and ready[late].timestamp < self._written_to_s:
+            late += 1
+        self.late_frames += late
+        if not self.writers:
+            self.writers = [_open_writer(path) for path in self.paths]
+        for writer in self.writers:
+            write = writer.on_message_received
+            for msg in ready:
+                write(msg)
+        self._written_to_s = max(self._written_to_s, ready[-1].timestamp)
 
     def flush(self) -> None:
-        """Everything logged so far onto the file (as a complete BLF file for ``.blf``)."""
-        self._write_pending()
-        if isinstance(self.writer, DurableBLFWriter):
-            self.writer.commit()
-            return
-        file = getattr(self.writer, "file", None)  # python-can's text writers (ASC, candump .log...)
-        if file is not None:
-            file.flush()
+        """The frames stamped ``reorder_window_s`` or more before the newest one onto the files, each left
+        complete (a BLF file with its header)."""
+        up_to_s = self._newest_s - self.reorder_window_s
+        self._write_pending(up_to_s)
+        self._next_flush_s = up_to_s + self.flush_every_s
+        for writer in self.writers:
+            if isinstance(writer, DurableBLFWriter):
+                writer.commit()
+                continue
+            file = getattr(writer, "file", None)  # python-can's text writers (ASC, candump .log...)
+            if file is not None:
+                file.flush()
 
     def stop(self) -> None:
-        self._write_pending()
-        if self.writer is not None:
-            self.writer.stop()
+        self._write_pending(math.inf)
+        for writer in self.writers:
+            writer.stop()
 
 
 class LoggedBus(can.BusABC):
     """A node's bus with its CAN log on it: every frame the node receives or sends goes to ``log`` (a
-    ``can.Listener``), in the order they cross; the frames a node sends are logged as they leave for the
-    wire, behind any fault-injecting bus (``hil.core.faults``), so the log holds the wire's frames.
-    Shutting it down shuts down the bus it wraps."""
+    ``can.Listener``), in the order they cross; a frame the node sends is marked sent (``is_rx`` False)
+    and logged as it leaves for the wire, behind any fault-injecting bus (``hil.core.faults``), so the log
+    holds the wire's frames. Shutting it down shuts down the bus it wraps."""
 
     def __init__(self, bus: can.BusABC, log: can.Listener):
         self.bus = bus
@@ -107,6 +196,7 @@ class LoggedBus(can.BusABC):
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self.bus.send(msg, timeout)
+        msg.is_rx = False  # the node's own frame (python-can's buses copy what they deliver, marked Rx)
         self.log(msg)
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
