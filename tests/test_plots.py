@@ -13,6 +13,7 @@ import yaml
 from scipy import signal
 
 from hil.cli import main
+from hil.core import metrics
 from hil.core.batch_plot import DEFAULT_HEADLINE
 from hil.core.identification_plot import residual_mse_bar2
 from tcu_design.identification import multisine
@@ -47,6 +48,71 @@ def _short_scenario(tmp_path, name, duration_s, **changes):
     path = tmp_path / f"{data['name']}.yaml"
     path.write_text(yaml.safe_dump(data))
     return str(path)
+
+
+def test_study_png_draws_every_estimator_with_the_jsons_errors(tmp_path, monkeypatch):
+    import hil.studies.paper as paper
+
+    calls = _spy(monkeypatch, paper, "plot_study")
+    scenario = _short_scenario(tmp_path, "paper-combined", 6.0)
+    main(["study", "paper", "--scenarios", scenario, "--out", str(tmp_path / "out")])
+    _png(tmp_path / "out" / "study.png")
+    study = json.loads((tmp_path / "out" / "study.json").read_text())
+    (name, panels), = calls[0].items()
+    figures = study["scenarios"][name]["estimators"]
+    # every estimator of the JSON is drawn, the Kalman filter and the reference predictor included
+    assert set(panels.estimates_bar) == set(figures) and {"est", "kf", "pred"} <= set(figures)
+    for estimator, error in panels.errors_bar.items():
+        late = error[panels.window]
+        assert late.size == figures[estimator]["samples"]
+        assert np.sqrt(np.mean(late ** 2)) == pytest.approx(figures[estimator]["rms_bar"], rel=1e-9)
+        assert np.mean(np.abs(late) <= metrics.WITHIN_BAR) == pytest.approx(figures[estimator]["within_0p1"])
+    # the y ranges come from the scored window: the start transient lies outside them
+    lo, hi = panels.error_ylim_bar
+    every_error = np.concatenate([e[np.isfinite(e)] for e in panels.errors_bar.values()])
+    assert np.abs(every_error).max() > max(-lo, hi) + 1.0  # the 1.9 bar start (before the estimates converge)
+    assert hi - lo < 1.0
+    scored = np.concatenate([e[panels.window] for e in panels.errors_bar.values()])
+    assert np.mean((scored >= lo) & (scored <= hi)) >= 0.99
+    assert panels.window_start_s == pytest.approx(float(panels.t_s[panels.window][0]))
+
+
+def test_montecarlo_png_marks_the_jsons_percentiles_of_the_drawn_draws(tmp_path, monkeypatch):
+    import hil.studies.paper as paper
+
+    calls = _spy(monkeypatch, paper, "plot_montecarlo")
+    main(["study", "montecarlo", "--out", str(tmp_path), "--draws", "4", "--duration", "3", "--jobs", "1",
+          "--actuator-spread"])
+    _png(tmp_path / "montecarlo.png")
+    result = json.loads((tmp_path / "montecarlo.json").read_text())
+    data = calls[0]
+    assert {"rms_observer", "rms_kalman", "rms_predictor", "rms_reference"} <= set(data)
+    for key, d in data.items():
+        drawn = np.sort([r[key] for r in result["runs"]])
+        np.testing.assert_array_equal(d.rms_bar, drawn)
+        np.testing.assert_allclose(d.share, [0.25, 0.5, 0.75, 1.0])
+        assert d.p50_bar == result["summary"][key]["p50"] == pytest.approx(float(np.percentile(drawn, 50)))
+        assert d.p95_bar == result["summary"][key]["p95"] == pytest.approx(float(np.percentile(drawn, 95)))
+
+
+def test_tradeoff_png_draws_the_jsons_grid(tmp_path, monkeypatch):
+    import hil.studies.paper as paper
+
+    calls = _spy(monkeypatch, paper, "plot_tradeoff")
+    scenarios = [_short_scenario(tmp_path, "paper-combined", 3.0), _short_scenario(tmp_path, "initial-error", 3.0)]
+    assert main(["study", "tradeoff", "--out", str(tmp_path), "--scenarios", *scenarios,
+                 "--p11-scales", "1", "10", "--eps", "5"]) == 0
+    _png(tmp_path / "tradeoff.png")
+    grid = json.loads((tmp_path / "tradeoff.json").read_text())["grid"]
+    lines, designs = calls[0]
+    assert list(lines) == list(grid[0]["scenarios"]) == ["paper-combined-3s", "initial-error-3s"]
+    for name, (line,) in lines.items():
+        assert line.eps_radps == 5.0 and line.p11_scales == [1.0, 10.0]
+        assert line.mse_observer_bar2 == [p["scenarios"][name]["mse_observer"] for p in grid]
+        assert line.mse_luenberger_bar2 == [p["scenarios"][name]["mse_luenberger"] for p in grid]
+    assert [(d.p11_scale, d.mse_observer_bar2) for d in designs] == [
+        (p["p11_scale"], [p["scenarios"][n]["mse_observer"] for n in lines]) for p in grid]
+    assert designs[0].mse_observer_bar2 != designs[1].mse_observer_bar2  # the design moves the figures
 
 
 def test_diagnosis_png_draws_the_monitor_ratio_and_its_windows_as_the_json_says(tmp_path, monkeypatch):

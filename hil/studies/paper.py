@@ -26,6 +26,9 @@ from hil.core.scenario import load_scenario
 from hil.engines.batch import BATCH_ENGINE, LOCKSTEP_ENGINE, BatchEngine, batch_problem, vehicle_chunks
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
+from hil.studies.montecarlo_plot import montecarlo_plot_data, plot_montecarlo
+from hil.studies.study_plot import plot_study, study_plot_data
+from hil.studies.tradeoff_plot import plot_tradeoff, tradeoff_plot_data
 
 PAPER_SCENARIOS = ("paper-constant", "paper-torque-error", "paper-combined", "passenger-load", "initial-error",
                    "paper-hils", "actuator-hot-oil", "actuator-cold-oil", "actuator-unit-spread")
@@ -76,7 +79,7 @@ def run_paper(args) -> int:
     progress = Progress(len(names), "study paper (scenarios)", delay_s=2.0)
     for name in names:
         scenario = load_scenario(name)
-        result = run_lockstep(cfg, scenario, os.path.join(args.out, name))
+        result = run_lockstep(cfg, scenario, os.path.join(args.out, scenario.name))
         m = estimator_metrics(result.summary)
         m["slip_rms_rpm"] = result.summary["slip_error_rpm"]["rms"]
         cascade_cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller, cascade=True))
@@ -99,7 +102,7 @@ def run_paper(args) -> int:
     _print_table(results, study["acceptance"])
     plot_path = os.path.join(args.out, "study.png")
     if available("matplotlib"):
-        _plot(traces, plot_path)
+        plot_study(study_plot_data(traces), plot_path)
     else:
         print(plot_skipped(plot_path))
     missed = [name for name, met in study["acceptance"].items() if not met]
@@ -221,29 +224,6 @@ def _print_table(results: dict, acceptance: dict) -> None:
         print(f"  {'yes' if v else 'NO ':<4} {k}")
 
 
-def _plot(traces: dict, path: str) -> None:
-    import matplotlib  # optional extra [plot], heavy: imported only when a plot is drawn
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(traces), 1, figsize=(10, 2.6 * len(traces)), squeeze=False)
-    for ax, (name, signals) in zip(axes[:, 0], traces.items()):
-        t = signals["t_s"]
-        ax.plot(t, signals["pressure_true_bar"], "k", lw=1.2, label="true (bench sensor)")
-        ax.plot(t, signals["pressure_est_bar"], lw=0.9, label="robust observer")
-        ax.plot(t, signals["pressure_luen_bar"], lw=0.8, ls="--", label="Luenberger")
-        ax.plot(t, signals["pressure_pred_bar"], lw=0.8, ls=":", label="predictor")
-        ax.set_title(name, fontsize=9)
-        ax.set_ylabel("P_c [bar]")
-        ax.grid(True)
-    axes[0, 0].legend(fontsize=7, ncol=4)
-    axes[-1, 0].set_xlabel("t [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-
-
 # -- Monte Carlo -------------------------------------------------------------------------------------
 # --actuator-spread: the car's actuator is one of these units (configs/default.yaml variations; None: the
 # identified one) at an oil temperature drawn in this range (degC; the plant's reference is 80)
@@ -360,6 +340,13 @@ def run_montecarlo(args) -> int:
           f"({args.scenario}, {args.duration} s each); diverged: {result['diverged']}")
     for key, s in summary.items():
         print(f"  {key:<16} p50 {_fmt(s['p50'], '.4f')}  p95 {_fmt(s['p95'], '.4f')}  max {_fmt(s['max'], '.4f')} bar")
+    plot_path = os.path.join(args.out, "montecarlo.png")
+    if available("matplotlib"):
+        plot_montecarlo(montecarlo_plot_data(result), plot_path,
+                        f"{args.draws} draws of {args.scenario}, {args.duration:g} s each"
+                        f"{', actuator spread' if spread else ''}: RMS error per draw")
+    else:
+        print(plot_skipped(plot_path))
     return 1 if result["diverged"] else 0
 
 
@@ -391,4 +378,9 @@ def run_tradeoff(args) -> int:
         cells = "  ".join(f"{m['mse_observer']:14.5f}{m['mse_luenberger']:15.5f}{m['mse_predictor']:15.5f}"
                           for m in point["scenarios"].values())
         print(f"{point['p11_scale']:6g} {point['eps_radps']:5g}  {cells}")
+    plot_path = os.path.join(args.out, "tradeoff.png")
+    if available("matplotlib"):
+        plot_tradeoff(tradeoff_plot_data({"grid": grid}), plot_path)
+    else:
+        print(plot_skipped(plot_path))
     return 0
