@@ -158,3 +158,34 @@ def test_hil_study_montecarlo_refuses_a_scenario_with_faults_unless_lockstep(tmp
     err = capsys.readouterr().err
     assert err.startswith("error: scenario faults-e2e: faults") and err.count("\n") == 1
     assert not (tmp_path / "montecarlo.json").exists()
+
+
+SHORT = ("name: short\nduration_s: 1.5\ngear: 3\nthrottle_pct: 35\ngrade_pct: 2.5\ninitial_slip_rpm: 80\n"
+         "target_slip_rpm: [[0, 80]]\n")
+
+
+def test_hil_batch_gives_the_same_runs_on_either_engine(tmp_path):
+    (tmp_path / "short.yaml").write_text(SHORT)
+    plan = tmp_path / "plan.yaml"
+    plan.write_text(f"scenarios: [{tmp_path / 'short.yaml'}]\nvariations: [[], [mu_high]]\n"
+                    "configs: {a: {}, b: {observer: {p11_scale: 10}}}\n")
+    assert main(["batch", str(plan), "--out", str(tmp_path / "batch"), "--jobs", "2"]) == 0
+    assert main(["batch", str(plan), "--out", str(tmp_path / "lock"), "--engine", "lockstep", "--jobs", "1"]) == 0
+    batch = json.loads((tmp_path / "batch" / "batch.json").read_text())
+    lock = json.loads((tmp_path / "lock" / "batch.json").read_text())
+    assert (batch["engine"], lock["engine"]) == ("batch", "lockstep") and len(batch["runs"]) == 4
+    assert batch["runs"] == lock["runs"]
+    assert (tmp_path / "batch" / "batch.csv").read_text() == (tmp_path / "lock" / "batch.csv").read_text()
+
+
+@pytest.mark.parametrize("plan_text, fragment", [
+    ("scenarios: [faults-e2e]\n", "scenario faults-e2e: faults act on CAN frames"),
+    ("scenarios: [slip-steps]\nkeep_runs: true\n", "keep_runs: the batch engine writes no run directories"),
+])
+def test_hil_batch_refuses_what_needs_frames_in_one_line(tmp_path, capsys, plan_text, fragment):
+    plan = tmp_path / "plan.yaml"
+    plan.write_text(plan_text)
+    assert main(["batch", str(plan), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and fragment in err and "--engine lockstep" in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()

@@ -18,7 +18,10 @@ under ``estimators``; slip error, frames, E2E fail-safe entries, diagnosis) and 
 ``batch.csv`` is the same as one row per run, for a spreadsheet or pandas; ``batch.png`` (matplotlib) one bar per run
 of the plan's ``headline`` figure and every estimator's RMS (``hil.core.batch_plot``). Runs are deterministic
 (lockstep), so a batch gives the same numbers on every machine, with any ``--jobs`` and on a dask cluster
-(``--scheduler tcp://HOST:PORT``, ``hil.engines.pool``). Exit 1 if any
+(``--scheduler tcp://HOST:PORT``, ``hil.engines.pool``). By default the runs go on the batch engine
+(``hil.engines.batch``: the same nodes on DBC-quantised signals, no frames, the figures of the lockstep runs;
+no ``keep_runs``, no scenario with faults, floods or controls); ``--engine lockstep`` runs each with its CAN
+frames. Exit 1 if any
 run fails a check, 2 on a bad plan (all of it is checked before the first run).
 """
 from __future__ import annotations
@@ -37,6 +40,7 @@ from hil.core.extras import available, plot_skipped
 from hil.core.faults import check_faults
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import duration_problem, load_scenario
+from hil.engines.batch import BATCH_ENGINE, ENGINES, BatchEngine, batch_problem, vehicle_chunks
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
 from hil.studies.paper import estimator_metrics
@@ -108,11 +112,24 @@ def _prepare(config_path: str | None, plan_path: str, job: dict):
 
 
 def run_job(args: tuple) -> dict:
-    """One run of the batch (top level: it runs in a worker process)."""
+    """One run of the batch in lockstep (``--engine lockstep``; top level: it runs in a worker process)."""
 
     config_path, plan_path, job, run_dir = args
     cfg, scenario = _prepare(config_path, plan_path, job)
-    summary = run_lockstep(cfg, scenario, run_dir).summary
+    return _run_record(job, scenario, run_lockstep(cfg, scenario, run_dir).summary)
+
+
+def run_jobs_batch(chunk: list) -> list[dict]:
+    """A chunk of the batch's runs on the batch engine, one after the other (top level: it is pickled)."""
+    engine, out = BatchEngine(), []
+    for config_path, plan_path, job, _ in chunk:
+        cfg, scenario = _prepare(config_path, plan_path, job)
+        out.append(_run_record(job, scenario, engine.run(cfg, scenario).summary))
+    return out
+
+
+def _run_record(job: dict, scenario, summary: dict) -> dict:
+    """A run's record in batch.json: its key figures and check results, from its summary."""
     metrics = estimator_metrics(summary)
     outcomes = bench_checks(summary, scenario) + [(c.describe(), evaluate(c, summary)) for c in scenario.checks]
     diagnosis = summary.get("diagnosis") or {}
@@ -145,13 +162,24 @@ def _csv_row(r: dict) -> list:
 
 def run_batch_cmd(args) -> int:
     plan = load_plan(args.plan)
+    engine = getattr(args, "engine", BATCH_ENGINE)
+    if engine == BATCH_ENGINE and plan["keep_runs"]:
+        raise ConfigError(f"{args.plan}: keep_runs: the batch engine writes no run directories: use --engine lockstep")
     for job in plan["jobs"]:  # the whole plan checks out before the first run
-        _prepare(args.config, args.plan, job)
+        _, scenario = _prepare(args.config, args.plan, job)
+        problem = batch_problem(scenario) if engine == BATCH_ENGINE else None
+        if problem:
+            raise ConfigError(f"{args.plan}: {problem}")
     keep = os.path.join(args.out, "runs") if plan["keep_runs"] else None
     work = [(args.config, args.plan, job, keep and os.path.join(keep, job["run"])) for job in plan["jobs"]]
-    results, workers = map_runs(run_job, work, args.jobs, scheduler=args.scheduler, progress_label="batch (runs)")
+    if engine == BATCH_ENGINE:
+        chunks, workers = map_runs(run_jobs_batch, vehicle_chunks(work, args.jobs), args.jobs, scheduler=args.scheduler,
+                                   progress_label="batch (chunks of runs)")
+        results = [r for chunk in chunks for r in chunk]
+    else:
+        results, workers = map_runs(run_job, work, args.jobs, scheduler=args.scheduler, progress_label="batch (runs)")
     os.makedirs(args.out, exist_ok=True)
-    batch = {"plan": plan["name"], "plan_file": os.path.abspath(args.plan), "headline": plan["headline"],
+    batch = {"plan": plan["name"], "plan_file": os.path.abspath(args.plan), "engine": engine, "headline": plan["headline"],
              "runs": results}
     recorder.write_json(os.path.join(args.out, "batch.json"), batch)
     with open(os.path.join(args.out, "batch.csv"), "w", newline="", encoding="utf-8") as fh:
@@ -185,4 +213,7 @@ def add_subparser(subparsers) -> None:
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run on this dask.distributed scheduler's workers (extra [dask]) instead of --jobs here")
     p.add_argument("--config", help="bench config the plan's overrides apply to")
+    p.add_argument("--engine", choices=ENGINES, default=BATCH_ENGINE,
+                   help="batch: the nodes on DBC-quantised signals, no frames (default; hil.engines.batch); "
+                        "lockstep: each run a full lockstep run with CAN frames (needed for keep_runs and faults)")
     p.set_defaults(func=run_batch_cmd)

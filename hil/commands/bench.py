@@ -5,8 +5,8 @@ scenario with its run directory written (CAN encode/decode, E2E, ``signals.csv``
 real-time factor = simulated / wall seconds), and the parts of one 10 ms cycle — the plant's 1 ms step (its
 9-state actuator alone too), the TCU's cycle (CAN in, E2E supervision, controller, predictor and observers,
 CAN out; with the plant's frames waiting on a python-can ``virtual`` bus) and one frame's E2E encode + check +
-decode. Then the throughput of the Monte Carlo path (``hil study montecarlo``'s runs on the local process
-pool: vehicle-seconds per wall-second), ``hil run --lockstep --duration 1`` start to exit, and the real-time
+decode. Then the throughput of the Monte Carlo path (``hil study montecarlo``'s runs on the batch engine,
+``hil.engines.batch``, on the local process pool: vehicle-seconds per wall-second), ``hil run --lockstep --duration 1`` start to exit, and the real-time
 figures (``hil.studies.realtime_bench``): the bare 100 Hz loop's |period deviation| and, right after it, a
 real-time run over ``--bus remote`` (the TCU's |period deviation| and deadline misses, TCU and plant compute
 time per cycle, start-up to the first frame). The headline keys sit at the top level of the JSON
@@ -33,9 +33,9 @@ from hil.core.plant_assembly import build_plant_node
 from hil.core.scenario import load_scenario
 from hil.core.signal_log import SignalStore
 from hil.core.tcu_assembly_with_design import build_tcu_node
+from hil.engines.batch import BATCH_ENGINE
 from hil.engines.lockstep import run_lockstep
-from hil.engines.pool import map_runs
-from hil.studies.paper import montecarlo_jobs, run_draw
+from hil.studies.paper import montecarlo_draws, montecarlo_jobs
 from hil.studies.realtime_bench import floor_and_realtime
 from plant_sim.actuator_stepper import ActuatorStepper
 from tcc_can.codec import Codec
@@ -79,12 +79,14 @@ def bench_lockstep(cfg, duration_s: float, repeats: int, work_dir: str) -> dict:
 
 
 def bench_batch(cfg, config_path: str | None, draws: int, duration_s: float) -> dict:
-    """``hil study montecarlo``'s path: ``draws`` cars of ``duration_s`` on the local process pool (CPU count)."""
+    """``hil study montecarlo``'s path (the batch engine): ``draws`` cars of ``duration_s`` on the local process
+    pool (CPU count), from the pool's start to the last car's figures."""
     jobs = montecarlo_jobs(cfg, config_path, BATCH_SCENARIO, duration_s, draws, seed=1)
     start = time.perf_counter()
-    _, workers = map_runs(run_draw, jobs)
+    _, workers = montecarlo_draws(jobs, BATCH_ENGINE, None, progress=False)
     wall_s = time.perf_counter() - start
-    return {"scenario": BATCH_SCENARIO, "draws": draws, "sim_s_each": duration_s, "workers": workers,
+    return {"scenario": BATCH_SCENARIO, "engine": BATCH_ENGINE, "draws": draws, "sim_s_each": duration_s,
+            "workers": workers,
             "wall_s": wall_s, "vehicle_s_per_s": draws * duration_s / wall_s}
 
 
@@ -140,7 +142,8 @@ def bench_components(cfg, calls: int, repeats: int) -> dict:
 
 def run_bench(cfg, quick: bool, config_path: str | None = None) -> dict:
     duration_s, repeats, calls = (5.0, 3, 500) if quick else (30.0, 5, 2000)
-    draws, draw_s, rt_s = (4, 2.0, 3.0) if quick else (8, 10.0, 20.0)
+    # enough cars that the batch engine's set-up per chunk (~0.1 s) is not the figure
+    draws, draw_s, rt_s = (16, 2.0, 3.0) if quick else (64, 10.0, 20.0)
     with tempfile.TemporaryDirectory(prefix="hil-bench-") as work_dir:
         lockstep = bench_lockstep(cfg, duration_s, repeats, work_dir)
         components = bench_components(cfg, calls, repeats)
