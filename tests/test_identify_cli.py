@@ -7,6 +7,7 @@ rig's transducer with the plant's PWM ripple (``--sensor rig``), is pinned by a 
 import contextlib
 import dataclasses
 import io
+import os
 import re
 
 import numpy as np
@@ -16,6 +17,7 @@ from scipy import signal
 
 from hil.cli import main
 from hil.core.config import load_bench_config
+from hil.core.config_loader import CONFIG_DIR
 from hil.core.scenario import scenario_from_mapping
 from hil.engines.lockstep import run_lockstep
 from tcu_design.identification import multisine
@@ -97,10 +99,11 @@ def test_identify_over_the_bus_then_the_tcu_runs_with_the_model(identified):
 
 
 def test_the_shipped_model_is_what_identify_writes(identified):
-    """``configs/actuator_model.yaml``, the model the TCU loads, is ``hil identify --sensor none``'s model.yaml
-    key for key (README: ``cp runs/identify/model.yaml configs/actuator_model.yaml``): a change to the
-    identification shows here until the file is regenerated."""
-    with open(load_bench_config().actuator_model_file, encoding="utf-8") as fh:
+    """``configs/actuator_model.yaml``, the fixed reference model (the top level of the TCU's default, scheduled
+    model file; the model of ``configs/unscheduled-model.yaml``), is ``hil identify --sensor none``'s model.yaml
+    key for key: a change to the identification shows here until the file is regenerated. (The scheduled file's
+    points: tests/test_oil_temperature.py.)"""
+    with open(os.path.join(CONFIG_DIR, "actuator_model.yaml"), encoding="utf-8") as fh:
         assert identified["model"] == yaml.safe_load(fh)
 
 
