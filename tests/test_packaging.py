@@ -101,7 +101,8 @@ def test_model_file_in_a_user_config_resolves_against_that_file_then_the_package
     missing.write_text("actuator_model_file: nowhere/model.yaml\n")  # named where the user would look
     assert load_bench_config(str(missing)).actuator_model_file == str(user_dir / "nowhere" / "model.yaml")
     default = load_bench_config()
-    assert default.actuator_model_file == os.path.join(config_loader.CONFIG_DIR, "actuator_model.yaml")
+    # the default model: scheduled by oil temperature (configs/default.yaml), a packaged file too
+    assert default.actuator_model_file == os.path.join(config_loader.CONFIG_DIR, "actuator_model_scheduled.yaml")
     plan_override = with_overrides(default, {"actuator_model_file": "my_model.yaml"}, "plan", str(user_dir))
     assert plan_override.actuator_model_file == str(user_dir / "my_model.yaml")
 

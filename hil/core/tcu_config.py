@@ -109,7 +109,7 @@ class TcuSideConfig:
     tcu: TcuParams = TcuParams()
     controller: SlipControllerParams = SlipControllerParams()
     calibration: DrivetrainCalibration = DrivetrainCalibration()
-    actuator_model_file: str = "configs/actuator_model.yaml"
+    actuator_model_file: str = "configs/actuator_model_scheduled.yaml"  # as configs/default.yaml: by oil temperature
     observer: ObserverConfig = ObserverConfig()
     adaptive: AdaptiveConfig = AdaptiveConfig()
     diagnosis: DiagnosisConfig = DiagnosisConfig()
