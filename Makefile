@@ -4,7 +4,7 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-EXTRAS := plot,remote,dask,test,lint
+EXTRAS := plot,remote,dask,mf4,test,lint
 DURATION ?= 30
 SCENARIO ?= slip-steps
 OUT ?= runs/$(shell date +%Y%m%d-%H%M%S)

@@ -15,6 +15,8 @@ import can.util
 
 from hil.core.bus import REMOTE_TOKEN_ENV, parse_bus_choice
 from hil.core.config_loader import ConfigError
+from hil.core.extras import require
+from hil.core.recorder import DEFAULT_LOG_FORMATS, LOG_FORMATS, MF4_FORMAT, parse_log_formats
 from hil.core.scenario import duration_problem, load_scenario, with_duration
 
 EXIT_OK, EXIT_CHECKS_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -128,6 +130,31 @@ def add_common(parser: argparse.ArgumentParser) -> None:
                                       "(default runs/<timestamp>/)")
 
 
+def add_log_format_option(parser: argparse.ArgumentParser, default: tuple[str, ...] | None = DEFAULT_LOG_FORMATS,
+                          default_text: str = "blf") -> None:
+    parser.add_argument("--log-format", default=",".join(default) if default else None,
+                        help=f"CAN logs to write into the run directory, comma-separated, any of "
+                             f"{', '.join(LOG_FORMATS)}: can.blf (Vector BLF), can.asc (Vector ASC), can.log "
+                             f"(candump -L) as the run goes; can.mf4 (ASAM MDF 4: the frames, every DBC signal "
+                             f"decoded and the signals.csv columns, with units) made at the end from can.blf "
+                             f"(written too) and signals.csv, needs the mf4 extra (default: {default_text})")
+
+
+def log_formats_from_args(args) -> tuple[str, ...]:
+    """``--log-format`` as a tuple (empty: no CAN log); a bad name is a ``UsageError``, ``mf4`` without asammdf
+    a ``MissingExtraError`` naming the extra, both before anything runs."""
+    text = getattr(args, "log_format", None)
+    if not text:
+        return ()
+    try:
+        formats = parse_log_formats(text)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if MF4_FORMAT in formats:
+        require("asammdf", "--log-format mf4")
+    return formats
+
+
 def load_run_inputs(args, load_config):
     """(config, scenario) from ``--config``, ``--scenario``, ``--duration``; the duration (flag or scenario
     file) finite and at least one TCU cycle, checked before anything is written."""
@@ -143,7 +170,7 @@ def load_run_inputs(args, load_config):
     return cfg, scenario
 
 
-def print_summary(summary: dict, out: str) -> None:
+def print_summary(summary: dict, out: str, log_formats: tuple[str, ...] = DEFAULT_LOG_FORMATS) -> None:
     pe, se, tm, fr = (summary["pressure_error_bar"], summary["slip_error_rpm"], summary["timing"],
                       summary["frames"])
 
@@ -160,7 +187,8 @@ def print_summary(summary: dict, out: str) -> None:
     print(f"slip error rms {fmt(se['rms'], '.1f')} rpm (after {se.get('from_s', 0)} s), steady "
           f"{fmt(se.get('steady_rms'), '.2f')} rpm ({se.get('steady_after_step_s', 0)} s after a target change)  "
           f"pressure error rms {fmt(pe['rms'])} bar, max {fmt(pe['max_abs'])} bar")
-    print(f"results in {out}/ (summary.json, signals.csv, can.blf)")
+    logs = [f"can.{name}" for name in LOG_FORMATS if name in log_formats or (name == "blf" and MF4_FORMAT in log_formats)]
+    print(f"results in {out}/ (summary.json, signals.csv, {', '.join(logs)})")
     if summary.get("status") == "interrupted":
         print(f"interrupted after {summary['cycles']} cycles: what ran until then is kept in {out}/")
     for warning in summary.get("warnings") or ():  # what the bus did that the scenario did not ask for

@@ -16,10 +16,12 @@ from hil.commands.common import (
     UsageError,
     add_bus_options,
     add_common,
+    add_log_format_option,
     bus_args_for_child,
     bus_config_from_args,
     default_out_dir,
     load_run_inputs,
+    log_formats_from_args,
     print_summary,
     removed_if_refused,
 )
@@ -51,6 +53,7 @@ def cmd_run(args) -> int:
 
 
 def _run(args, cfg, scenario, out: str) -> int:
+    log_formats = log_formats_from_args(args) or recorder.DEFAULT_LOG_FORMATS
     if args.lockstep:
         if args.dashboard:  # a lockstep run is over in seconds, in one process: nothing live to watch or steer
             raise UsageError("--dashboard shows a real-time run live; --lockstep runs faster than real time in one "
@@ -60,7 +63,7 @@ def _run(args, cfg, scenario, out: str) -> int:
                              "python-can's virtual buses); drop --bus/-i")
         # refuses a scenario that kills a node (it has no process)
         result = run_lockstep(cfg, scenario, out, bus="virtual" if args.bus == "virtual" else "lockstep",
-                              progress=not args.quiet)
+                              progress=not args.quiet, log_formats=log_formats)
         summary = result.summary
     else:
         bus_cfg = bus_config_from_args(args, cfg.bus)
@@ -87,7 +90,8 @@ def _run(args, cfg, scenario, out: str) -> int:
                 with live_status(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, enabled=not args.quiet) as monitor, \
                         bench_dashboard(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, monitor, enabled=args.dashboard):
                     summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg),
-                                                args.config, args.scenario, scenario.duration_s, out, server=server)
+                                                args.config, args.scenario, scenario.duration_s, out, server=server,
+                                                log_formats=log_formats)
         else:  # SocketCAN, another interface, or a python-can-remote server that runs already (-i remote -c URL)
             if bus_cfg.interface not in ("remote", "socketcan"):
                 # open and close it here first: a missing driver or device is the driver's own one-line error
@@ -99,9 +103,9 @@ def _run(args, cfg, scenario, out: str) -> int:
             with live_status(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, enabled=not args.quiet) as monitor, \
                     bench_dashboard(bus_cfg, cfg.tcu.cycle_s, scenario.duration_s, monitor, enabled=args.dashboard):
                 summary = run_two_processes(cfg, scenario, bus_cfg, bus_args_for_child(args, bus_cfg), args.config,
-                                            args.scenario, scenario.duration_s, out)
+                                            args.scenario, scenario.duration_s, out, log_formats=log_formats)
         summary.setdefault("bus", bus_label(bus_cfg))
-    print_summary(summary, out)
+    print_summary(summary, out, log_formats)
     if scenario.checks:
         outcomes = [(check.describe(), evaluate(check, summary)) for check in scenario.checks]
         failed = [message for _, message in outcomes if message]
@@ -134,5 +138,6 @@ def add_subparser(sub) -> None:
     p.add_argument("--dashboard", action="store_true", help="serve a live dashboard of the real-time run on "
                    "127.0.0.1 (a free port; the URL is printed): strip charts and controls that send BENCH_Control")
     add_common(p)
+    add_log_format_option(p)
     add_bus_options(p)
     p.set_defaults(func=cmd_run)

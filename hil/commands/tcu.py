@@ -13,11 +13,14 @@ from hil.commands.common import (
     UsageError,
     add_bus_options,
     add_common,
+    add_log_format_option,
     bus_config_from_args,
     default_out_dir,
     load_run_inputs,
+    log_formats_from_args,
     removed_if_refused,
 )
+from hil.core.recorder import DEFAULT_LOG_FORMATS
 from hil.core.tcu_config import load_tcu_config
 from hil.engines.realtime_tcu import run_tcu_realtime
 
@@ -28,9 +31,11 @@ def cmd_tcu(args) -> int:
         raise UsageError("hil tcu needs an observer design file: write one with 'hil design-observer --out DIR' "
                          "and give --observer-design DIR/observer.yaml (or set observer.design_file)")
     bus_cfg = bus_config_from_args(args, cfg.bus)
+    log_formats = log_formats_from_args(args) or DEFAULT_LOG_FORMATS
     out = args.out or default_out_dir()
     with removed_if_refused(out):  # a start refused on bad input leaves no run directory behind
-        result = run_tcu_realtime(cfg, scenario, bus_cfg, scenario.duration_s, out, args.observer_design)
+        result = run_tcu_realtime(cfg, scenario, bus_cfg, scenario.duration_s, out, args.observer_design,
+                                  log_formats=log_formats)
     print(f"tcu: {result['cycles']} cycles, {result['tx']} frames sent, results in {out}/")
     return EXIT_OK
 
@@ -40,5 +45,6 @@ def add_subparser(sub) -> None:
     add_common(p)
     p.add_argument("--observer-design", help="observer design file written by 'hil design-observer' (needed unless "
                                              "the config's observer.design_file names one)")
+    add_log_format_option(p)
     add_bus_options(p)
     p.set_defaults(func=cmd_tcu)

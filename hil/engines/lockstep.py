@@ -24,6 +24,7 @@ from hil.core.cycle_telemetry import CycleTelemetry
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
 from hil.core.flood import FloodSender
 from hil.core.frame_clock import FrameClock
+from hil.core.mf4_export import MF4_FILE, check_log_formats, write_mf4
 from hil.core.plant_assembly import build_plant_node
 from hil.core.progress import Progress
 from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink, SignalStore
@@ -51,16 +52,20 @@ class LockstepResult:
 def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec | None = None,
                  duty_schedule=None, model=None, estimators=None, plant_bench_frame: bool | None = None,
                  write_files: bool = True, bench_listener: can.Listener | None = None,
-                 bus: str = LOCKSTEP_BUS, progress: bool = False) -> LockstepResult:
+                 bus: str = LOCKSTEP_BUS, progress: bool = False,
+                 log_formats: tuple[str, ...] = recorder.DEFAULT_LOG_FORMATS) -> LockstepResult:
     """Run ``scenario`` in lockstep; write the run directory when ``out_dir`` is given (``signals.csv`` and
     ``can.blf`` stream as the run goes), else keep the signals in memory (``signal_log.SignalStore``).
     ``bench_listener`` gets every frame the CAN log gets (a bench logger: e.g. the bench-only frames).
     ``bus``: ``"lockstep"`` (the in-process bus) or ``"virtual"`` (python-can's). ``progress``: a progress line
-    with ETA on stderr for a run that takes longer than 2 s of wall clock (``hil run --lockstep``)."""
+    with ETA on stderr for a run that takes longer than 2 s of wall clock (``hil run --lockstep``).
+    ``log_formats``: the CAN logs of the run directory (``recorder.LOG_FORMATS``: ``can.blf``, ``can.asc``,
+    ``can.log`` as the run goes; ``can.mf4`` at the end, from can.blf and signals.csv)."""
     if bus not in LOCKSTEP_BUSES:
         raise ValueError(f"lockstep bus {bus!r}: expected one of {', '.join(LOCKSTEP_BUSES)}")
     codec = codec or Codec.from_dbc()
     check_faults(scenario, codec)  # before any bus is opened
+    check_log_formats(log_formats)
     channel = f"lockstep-{uuid.uuid4().hex[:12]}"
     if bus == VIRTUAL_BUS:
         bus_cfg = BusConfig(interface="virtual", channel=channel)
@@ -73,7 +78,7 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
     if run_dir:
         os.makedirs(run_dir, exist_ok=True)
     plant_clock, tcu_clock = FrameClock(), FrameClock()  # frames carry simulated time, from 0
-    can_log = recorder.CanLog(os.path.join(run_dir, recorder.CAN_LOG_FILE)) if run_dir else None
+    can_log = recorder.CanLog(recorder.can_log_paths(run_dir, log_formats)) if run_dir else None
     sink = CsvSignalSink(os.path.join(run_dir, SIGNALS_FILE)) if run_dir else SignalStore()
     plant_bus = with_faults(open_handle(), scenario, codec, plant_clock)
     tcu_bus = open_handle()
@@ -157,6 +162,9 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
     summary = build_summary(facts, signals)
     if run_dir:
         recorder.write_json(os.path.join(run_dir, "summary.json"), summary)
+        if recorder.MF4_FORMAT in log_formats:  # frames and signals.csv on the run's time base: both from 0 s
+            write_mf4(os.path.join(run_dir, MF4_FILE), os.path.join(run_dir, recorder.CAN_LOG_FILE),
+                      os.path.join(run_dir, SIGNALS_FILE), t0_s=0.0)
     if interrupted:
         raise KeyboardInterrupt
     return LockstepResult(summary, tcu, plant_node, signals)

@@ -12,6 +12,7 @@ from hil.core.config import BenchConfig, BusConfig
 from hil.core.cycle_telemetry import CycleTelemetry
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
 from hil.core.frame_clock import FrameClock
+from hil.core.mf4_export import MF4_FILE, check_log_formats, write_mf4
 from hil.core.parent_watch import die_with_parent
 from hil.core.plant_assembly import build_plant_node
 from hil.engines.stop import StopRequest
@@ -23,7 +24,7 @@ PLANT_READY_FILE = "plant.ready"
 
 
 def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
-                       wait_for_tcu: bool = True) -> dict:
+                       wait_for_tcu: bool = True, log_formats: tuple[str, ...] = ()) -> dict:
     """``hil plant``: publish every 10 ms in real time until ``duration_s`` or SIGTERM/SIGINT.
 
     With ``wait_for_tcu`` the simulation holds its initial state (still publishing) until the first TCC
@@ -31,12 +32,21 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     it cleanly (plant.json written), then raises one line; started by ``hil run``, it stops when that dies.
     ``timing.compute_us``: each integrating cycle's execution time (its start to the end of its ticks, CAN in
     and out included), ``timing.period_deviation_us``: |period - period_s| of every cycle ({p50, p99, max}, µs).
+    ``log_formats`` (with ``out_dir``): the plant's own CAN logs there (``recorder.LOG_FORMATS``; none by
+    default: in ``hil run`` the TCU's are the run's), ``can.mf4`` at the end with the decoded frames only.
     """
     die_with_parent()
     codec = Codec.from_dbc()
     check_faults(scenario, codec, node_faults_allowed=True)  # before the bus is opened; hil run kills nodes
+    check_log_formats(log_formats)
     frame_clock = FrameClock(wall_clock=True)  # frames carry the wall-clock time they are sent at
-    bus = with_faults(open_bus(bus_cfg), scenario, codec, frame_clock)
+    can_log = None
+    if out_dir and log_formats:
+        os.makedirs(out_dir, exist_ok=True)
+        can_log = recorder.CanLog(recorder.can_log_paths(out_dir, log_formats))
+    bus = open_bus(bus_cfg)
+    bus = with_faults(recorder.LoggedBus(bus, can_log) if can_log is not None else bus, scenario, codec,
+                      frame_clock)
     try:
         node = build_plant_node(cfg, scenario, bus, codec, stamp=frame_clock)
     except BaseException:
@@ -76,6 +86,8 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if can_log is not None:
+            can_log.stop()
         try:
             bus.shutdown()
         except (can.CanError, OSError):
@@ -91,6 +103,8 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     if out_dir:
         os.makedirs(out_dir, exist_ok=True)
         recorder.write_json(os.path.join(out_dir, PLANT_RESULT_FILE), result)
+    if can_log is not None and recorder.MF4_FORMAT in log_formats and os.path.exists(can_log.path):
+        write_mf4(os.path.join(out_dir, MF4_FILE), can_log.path)  # no signals.csv: the time base is the first frame
     if failure:
         raise RuntimeError(failure)
     return result

@@ -12,6 +12,7 @@ from hil.core.bus import open_bus
 from hil.core.cycle_telemetry import CycleTelemetry
 from hil.core.faults import check_faults, frames_dropped, injected_faults, with_faults
 from hil.core.frame_clock import FrameClock
+from hil.core.mf4_export import MF4_FILE, check_log_formats, write_mf4
 from hil.core.parent_watch import die_with_parent
 from hil.core.signal_log import SIGNALS_FILE, CsvSignalSink
 from hil.core.summary import error_summary
@@ -26,8 +27,12 @@ TCU_STARTED_FILE = "tcu.started"  # {"wall_clock_s": time of cycle 0}: where t =
 
 
 def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
-                     observer_design_file: str | None = None) -> dict:
+                     observer_design_file: str | None = None,
+                     log_formats: tuple[str, ...] = recorder.DEFAULT_LOG_FORMATS) -> dict:
     """``hil tcu``: the 100 Hz task in real time for ``duration_s``; writes signals.csv, can.blf, tcu.json.
+
+    ``log_formats``: its CAN logs (``recorder.LOG_FORMATS``): ``can.blf``, ``can.asc``, ``can.log`` as it runs,
+    ``can.mf4`` at the end (from can.blf and signals.csv, on the time base of tcu.started).
 
     ``timing``: the scheduler's ``period_us`` and ``deadline_misses``, and ``compute_us`` (each cycle's execution
     time, from its start to the end of its work: CAN in, the TCU, CAN out, the logs) and ``period_deviation_us``
@@ -40,9 +45,10 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
     die_with_parent()
     codec = Codec.from_dbc()
     check_faults(scenario, codec, node_faults_allowed=True)  # before the bus is opened; hil run kills nodes
+    check_log_formats(log_formats)
     os.makedirs(out_dir, exist_ok=True)
     frame_clock = FrameClock(wall_clock=True)  # frames carry the wall-clock time they are sent at
-    can_log = recorder.CanLog(os.path.join(out_dir, recorder.CAN_LOG_FILE))
+    can_log = recorder.CanLog(recorder.can_log_paths(out_dir, log_formats))
     sink = CsvSignalSink(os.path.join(out_dir, SIGNALS_FILE))  # flushed at least once a second
     bus = with_faults(recorder.LoggedBus(open_bus(bus_cfg), can_log), scenario, codec, frame_clock)
     try:
@@ -57,6 +63,7 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
     telemetry = CycleTelemetry(period)  # compute time per cycle (TET) and |period deviation|
     n_cycles = int(round(duration_s / period))
     t0 = None
+    t0_wall_s = None  # the wall-clock time of cycle 0 (tcu.started): where the frames' t = 0 s is
     failure = None
     stop = StopRequest()
     try:
@@ -65,7 +72,8 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
             telemetry.started(timing.start_s)
             if t0 is None:
                 t0 = timing.due_s
-                recorder.write_json(os.path.join(out_dir, TCU_STARTED_FILE), {"wall_clock_s": time.time()})
+                t0_wall_s = time.time()
+                recorder.write_json(os.path.join(out_dir, TCU_STARTED_FILE), {"wall_clock_s": t0_wall_s})
             node.cycle(timing.due_s - t0, late=timing.missed_before > 0)
             telemetry.worked(timing.start_s, clock.now())
     except (can.CanError, OSError) as exc:  # the bus went away: keep what was recorded, then report
@@ -93,6 +101,9 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
               "errors": error_summary(recorder.read_signals_csv(sink.path)),
               "failure": failure}
     recorder.write_json(os.path.join(out_dir, TCU_RESULT_FILE), result)
+    if recorder.MF4_FORMAT in log_formats and os.path.exists(os.path.join(out_dir, recorder.CAN_LOG_FILE)):
+        write_mf4(os.path.join(out_dir, MF4_FILE), os.path.join(out_dir, recorder.CAN_LOG_FILE),
+                  os.path.join(out_dir, SIGNALS_FILE), t0_s=t0_wall_s)
     if failure:
         raise RuntimeError(f"{failure} (signals.csv and can.blf in {out_dir} hold what was recorded)")
     return result

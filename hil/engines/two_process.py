@@ -25,6 +25,7 @@ from hil.core.config import BenchConfig, BusConfig
 from hil.core.config_loader import ConfigError
 from hil.core.design_cache import write_tcu_design_file
 from hil.core.flood import FloodSender, FloodThread
+from hil.core.mf4_export import MF4_FILE, check_log_formats, write_mf4
 from hil.core.node_faults import NodeFault
 from hil.core.parent_watch import child_environment
 from hil.core.signal_log import SIGNALS_FILE
@@ -231,9 +232,12 @@ class Supervisor:
 
 def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: list[str],
                       config_path: str | None, scenario_arg: str, duration_s: float, out_dir: str,
-                      server: RemoteServer | None = None) -> dict:
+                      server: RemoteServer | None = None,
+                      log_formats: tuple[str, ...] = recorder.DEFAULT_LOG_FORMATS) -> dict:
     """``hil run`` in real time: plant and TCU as two OS processes; merge their results into summary.json
     (``status``/``failure`` say whether and how the run failed). ``server``: the bus server to watch.
+    ``log_formats``: the TCU process writes the CAN logs (``--log-format``); ``can.mf4`` is made here at the
+    end from its can.blf and signals.csv, so a killed TCU's record gets one too.
 
     The observer is designed here, once, and handed to the TCU process as a file (no scipy in its loop).
     """
@@ -244,6 +248,7 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
     if scenario.controls:  # a lockstep run's third client; in real time a script or panel sends them
         raise ConfigError(f"{scenario.source}: control: scripted overrides run in lockstep (--lockstep); in real "
                           "time send them with 'hil control' (or the dashboard) while the bench runs")
+    check_log_formats(log_formats)
     os.makedirs(out_dir, exist_ok=True)
     design_path = os.path.join(out_dir, "observer_design.yaml")
     write_tcu_design_file(cfg, load_tcu_actuator_model, design_path)  # from the design cache where it can
@@ -267,7 +272,8 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
             flood.start()
         supervisor.tcu = subprocess.Popen(
             node_command("tcu", bus_args, config_path, scenario_arg, duration_s, out_dir)
-            + ["--observer-design", design_path], stdout=tcu_log, stderr=subprocess.STDOUT, env=env)
+            + ["--observer-design", design_path, "--log-format", ",".join(recorder.streamed_formats(log_formats))],
+            stdout=tcu_log, stderr=subprocess.STDOUT, env=env)
         interrupted = supervisor.watch_tcu(duration_s + 120.0)
     finally:
         if flood is not None:
@@ -277,7 +283,12 @@ def run_two_processes(cfg: BenchConfig, scenario, bus_cfg: BusConfig, bus_args: 
         plant_log.close()
         tcu_log.close()
     injected = {**supervisor.killed, **(flood.sender.counts() if flood is not None else {})}
-    return merge_results(cfg, scenario, bus_cfg, duration_s, out_dir, interrupted, supervisor.failure, injected)
+    summary = merge_results(cfg, scenario, bus_cfg, duration_s, out_dir, interrupted, supervisor.failure, injected)
+    can_log = os.path.join(out_dir, recorder.CAN_LOG_FILE)
+    if recorder.MF4_FORMAT in log_formats and os.path.exists(can_log):  # from what the TCU recorded
+        write_mf4(os.path.join(out_dir, MF4_FILE), can_log, os.path.join(out_dir, SIGNALS_FILE),
+                  t0_s=_read_json(os.path.join(out_dir, TCU_STARTED_FILE)).get("wall_clock_s"))
+    return summary
 
 
 def merge_results(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: float, out_dir: str,
