@@ -145,6 +145,23 @@ def test_mf4_without_asammdf_is_one_line_naming_the_extra(tmp_path, monkeypatch,
     assert err.count("\n") == 1 and err.rstrip().endswith("pip install 'tcc-hil[mf4]'") and not out.exists()
 
 
+def test_every_streamed_log_is_readable_up_to_its_last_second_while_it_is_written(tmp_path):
+    """Never stopped (as a killed node): can.blf, can.asc (no End TriggerBlock) and can.log each hold every
+    frame up to the last second of frame time, with their timestamps; at stop, all of them."""
+    t0 = 1_800_000_000.25
+    frames = [can.Message(arbitration_id=0x100 + i % 3, data=bytes([i % 256] * 8), is_extended_id=False,
+                          timestamp=t0 + i * 0.002, is_rx=i % 3 != 0) for i in range(2500)]  # 5 s
+    log = recorder.CanLog(recorder.can_log_paths(str(tmp_path), ("blf", "asc", "log")))
+    for msg in frames:
+        log.on_message_received(msg)
+    for name in ("can.blf", "can.asc", "can.log"):
+        read = _read(tmp_path / name)
+        assert frames[-1].timestamp - t0 - (_times(read)[-1] - _times(read)[0]) <= 1.0, name  # the last second
+        assert _frame_keys(read) == _frame_keys(frames[:len(read)]), name
+    log.stop()
+    assert all(len(_read(tmp_path / name)) == 2500 for name in ("can.blf", "can.asc", "can.log"))
+
+
 # -- Tx marking -------------------------------------------------------------------------------------------------
 def test_logged_bus_marks_what_its_node_sends_tx_and_the_other_end_still_receives_rx():
     kept = []
