@@ -74,6 +74,11 @@ def test_frames_that_come_out_of_time_order_are_written_in_it(tmp_path):
     read = list(can.BLFReader(str(tmp_path / "can.blf")))
     assert [(m.arbitration_id, bytes(m.data)) for m in read] == [(m.arbitration_id, bytes(m.data)) for m in frames]
     assert np.all(np.diff([m.timestamp for m in read]) >= 0) and log.late_frames == 0
+    times = np.array([m.timestamp for m in shuffled])
+    behind = np.maximum.accumulate(times) - times  # how far behind the newest frame so far each one came
+    stats = log.order_statistics()
+    assert stats["reordered_frames"] == int(np.sum(behind > 0)) > 1000 and stats["late_frames"] == 0
+    assert 40.0 < stats["max_reorder_ms"] == round(behind.max() * 1e3, 3) < 50.0
 
 
 def test_a_frame_later_than_the_window_is_kept_and_counted(tmp_path):

@@ -125,6 +125,8 @@ class CanLog(can.Listener):
         self.reorder_window_s = reorder_window_s
         self.writers: list[can.Listener] = []
         self.late_frames = 0  # frames written out of time order: they came after a later one was written
+        self.reordered_frames = 0  # frames that came after a frame stamped later (put in order, or late)
+        self.max_reorder_s = 0.0  # how much earlier than the newest frame seen a frame came, at most (s)
         self._pending: list[can.Message] = []
         self._newest_s = -math.inf  # the latest timestamp seen
         self._next_flush_s = -math.inf
@@ -137,6 +139,10 @@ class CanLog(can.Listener):
             self._newest_s = msg.timestamp
             if msg.timestamp >= self._next_flush_s:
                 self.flush()
+        elif msg.timestamp < self._newest_s:
+            self.reordered_frames += 1
+            if self._newest_s - msg.timestamp > self.max_reorder_s:
+                self.max_reorder_s = self._newest_s - msg.timestamp
 
     def _write_pending(self, up_to_s: float) -> None:
         """Write the kept frames stamped up to ``up_to_s`` (s), in time order; keep the rest."""
@@ -180,6 +186,12 @@ class CanLog(can.Listener):
         self._write_pending(math.inf)
         for writer in self.writers:
             writer.stop()
+
+    def order_statistics(self) -> dict:
+        """``{"reordered_frames", "max_reorder_ms", "late_frames"}``: the frames that came after a frame stamped
+        later (the log put them in order), by how much at most (ms), and those it could not (written late)."""
+        return {"reordered_frames": self.reordered_frames, "max_reorder_ms": round(self.max_reorder_s * 1e3, 3),
+                "late_frames": self.late_frames}
 
 
 class LoggedBus(can.BusABC):

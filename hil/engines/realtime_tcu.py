@@ -99,6 +99,7 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
                          "compute_us": telemetry.compute_us(), "period_deviation_us": telemetry.period_deviation_us()},
               # the figures of what signals.csv holds (hil run's summary.json recomputes the same from it)
               "errors": error_summary(recorder.read_signals_csv(sink.path)),
+              "can_log": can_log.order_statistics(),  # frames the log put back in time order (recorder.CanLog)
               "failure": failure}
     recorder.write_json(os.path.join(out_dir, TCU_RESULT_FILE), result)
     if recorder.MF4_FORMAT in log_formats and os.path.exists(os.path.join(out_dir, recorder.CAN_LOG_FILE)):
