@@ -58,7 +58,7 @@ def test_wheel_holds_the_dbc_configs_scenarios_plans_and_models(wheel_names):
                 "hil/configs/actuator_model_play.yaml", "hil/configs/batch/mu-sweep.yaml",
                 "hil/configs/scenarios/slip-steps.yaml", "hil/configs/scenarios/paper-combined.yaml"}
     for folder, place in DATA_DIRS.items():
-        expected |= {f"{place}/{name}" for name in _repository_files(folder, (".yaml", ".dbc"))}
+        expected |= {f"{place}/{name}" for name in _repository_files(folder, (".yaml", ".dbc", ".csv"))}
     assert len(expected) >= 14  # 1 DBC, 4 configs and models, 8 scenarios, 1 batch plan today
     assert sorted(expected - wheel_names) == []
 
