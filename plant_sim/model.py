@@ -66,12 +66,14 @@ class PlantParams:
 
 @dataclass
 class PlantInputs:
-    """What drives the plant: driver throttle (%), TCC PWM duty (%), road grade (%), engaged gear."""
+    """What drives the plant: driver throttle (%), TCC PWM duty (%), road grade (%), engaged gear, and the
+    service brakes' torque at the wheels (N m, >= 0; opposes motion)."""
 
     throttle_pct: float = 20.0
     duty_pct: float = 0.0
     grade_pct: float = 0.0
     gear: int = 4
+    brake_nm: float = 0.0
 
 
 class PlantParts:
@@ -110,7 +112,7 @@ def plant_rhs(t_s: float, x: np.ndarray, u: PlantInputs, p: PlantParams, parts: 
     t_p, t_t = parts.converter.torques(w_e, w_t)
     t_c = slipping_torque_nm(p.clutch, parts.k_c, w_e - w_t, p_c)
     speed_mps = w_t / parts.ratio * p.vehicle.tire_radius_m
-    t_l = road_load_at_wheel_nm(p.vehicle, speed_mps, u.grade_pct)
+    t_l = road_load_at_wheel_nm(p.vehicle, speed_mps, u.grade_pct) + u.brake_nm * np.tanh(speed_mps / 0.1)
     request = parts.engine.torque_request_nm(u.throttle_pct, w_e)
     dx = np.empty_like(x, dtype=float)
     dx[0] = (t_e - t_p - t_c) / parts.i_e
@@ -243,7 +245,7 @@ class Plant:
         parts, actuator, u = self.parts, self.actuator, self.inputs
         plant_steps(self._s, parts.constants, parts.converter.tables, parts.engine.full_load, actuator.x,
                     actuator.constants, actuator.tables, actuator.sub_step_s, actuator.n_sub, float(u.duty_pct),
-                    float(u.throttle_pct), float(u.grade_pct), n_steps)
+                    float(u.throttle_pct), float(u.grade_pct), float(u.brake_nm), n_steps)
 
     def step(self) -> None:
         """Advance one ``step_s``: actuator first (P_c held over the step), then the mechanics."""

@@ -114,8 +114,12 @@ def slip_derivatives(m, conv, w_e, w_t, t_e, request, t_l_turbine, friction_nm, 
 
 
 @njit(cache=True)
-def mechanics_step(s, m, conv, wot, p_c, throttle_pct, grade_pct):
+def mechanics_step(s, m, conv, wot, p_c, throttle_pct, grade_pct, brake_nm):
     """One RK4 step of ``m[STEP_S]`` of the mechanics at clutch pressure ``p_c`` [bar] held over it (``s`` in place).
+
+    ``brake_nm`` (>= 0): the service brakes' torque at the wheels [N m], opposing motion like the rolling
+    resistance (smoothed through zero speed the same way, so a braked car at rest holds against creep to within
+    a few cm/s and never reverses); 0 leaves the step exactly as without brakes.
 
     Locked: one inertia I_e + I_v on (w, T_e), while the clutch holds the torque it must transmit (x the
     static friction ratio); else slipping with the friction's sign held from the step start; slip crossing
@@ -128,6 +132,8 @@ def mechanics_step(s, m, conv, wot, p_c, throttle_pct, grade_pct):
     speed_mps = w_t / m[RATIO] * m[TIRE_RADIUS_M]
     t_l_turbine = road_load_nm(m[MASS_KG], m[PASSENGERS_KG], m[TIRE_RADIUS_M], m[ROLLING_RESISTANCE],
                                m[DRAG_COEFFICIENT], m[FRONTAL_AREA_M2], speed_mps, grade_pct) / m[RATIO]
+    if brake_nm != 0.0:
+        t_l_turbine += brake_nm * math.tanh(speed_mps / 0.1) / m[RATIO]
     request = engine_request_nm(wot, m[FRICTION_TORQUE_NM], m[IDLE_SPEED_RPM], m[IDLE_GAIN_NM_PER_RPM],
                                 m[IDLE_TORQUE_MAX_NM], throttle_pct, w_e)
     tau = m[TORQUE_LAG_S]

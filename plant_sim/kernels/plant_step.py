@@ -2,7 +2,7 @@
 
 Arrays as in ``actuator_integrators`` (actuator state ``x``, ``c``, ``tabs``) and ``mechanics`` (state ``s``,
 constants ``m``, ``conv``, ``wot``); both states are updated in place. Inputs held over the call: duty [%],
-throttle [%], grade [%].
+throttle [%], grade [%], brake torque at the wheels [N m] (0: no brakes).
 """
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from .mechanics import S_PRESSURE_BAR, S_T_S, mechanics_step
 
 
 @njit(cache=True)
-def plant_steps(s, m, conv, wot, x, c, tabs, h_act, n_sub, duty_pct, throttle_pct, grade_pct, n_steps):
+def plant_steps(s, m, conv, wot, x, c, tabs, h_act, n_sub, duty_pct, throttle_pct, grade_pct, brake_nm, n_steps):
     """Advance the plant ``n_steps`` fixed steps of ``m[STEP_S]`` (the actuator in ``n_sub`` sub-steps of ``h_act``)."""
     for _ in range(n_steps):
         p_c = actuator_step(x, c, tabs, h_act, n_sub, s[S_T_S], duty_pct)
         s[S_PRESSURE_BAR] = p_c
-        mechanics_step(s, m, conv, wot, p_c, throttle_pct, grade_pct)
+        mechanics_step(s, m, conv, wot, p_c, throttle_pct, grade_pct, brake_nm)
