@@ -2,7 +2,9 @@
 
 The node is given, when it is built, its bus (any ``can.BusABC``; the bench may put a fault-injecting or
 logging wrapper in between), codec, the plant, its parameters and the stamp function for its frames'
-timestamps; the driver and road inputs come from ``environment(t_s) -> (throttle_pct, grade_pct, gear)``. If no valid TCC command arrives for
+timestamps; the driver and road inputs come from ``environment(t_s) -> (throttle_pct, grade_pct, gear, brake_nm)``
+(gear 0: the gearbox follows TCU_TccCommand's ``GearRequest``, a transmission whose TCU shifts it; a request
+of 0 keeps the gear). If no valid TCC command arrives for
 ``command_timeout_s`` the duty falls to 0 % (the solenoid's unpowered state: clutch open).
 
 Bench frames (``publish_bench_frame``): ``BENCH_PressureTrue`` carries the true pressure (the truth estimates
@@ -113,6 +115,7 @@ class PlantNode:
         actuator = plant.params.actuator
         self.coil_sense = CoilCurrentSense(actuator.pwm_ripple, actuator.pwm_carrier_hz, plant.params.step_s)
         self.last_command_s = -math.inf
+        self.gear_request = 0  # GearRequest of the last valid TCC command (0: none)
         self.tx_frames = 0  # frames handed to the bus
         self.engine_torque_estimate_nm = 0.0
 
@@ -131,6 +134,7 @@ class PlantNode:
                 continue
             mode = int(values["TccMode"])
             self.plant.inputs.duty_pct = 0.0 if mode == TccMode.OPEN else float(values["TccDuty"])
+            self.gear_request = int(values["GearRequest"])
             self.last_command_s = t_s
 
     def _send(self, sender, values: dict, t_s: float) -> None:
@@ -174,10 +178,13 @@ class PlantNode:
         self.receive_commands(t_s)
         if t_s - self.last_command_s > self.params.command_timeout_s:
             plant.inputs.duty_pct = 0.0
-        throttle, grade, gear = self.environment(t_s)
+        throttle, grade, gear, brake_nm = self.environment(t_s)
+        if gear == 0:  # the TCU shifts this gearbox
+            gear = self.gear_request or plant.inputs.gear
         overrides = self.overrides
         plant.inputs.throttle_pct = overrides.value("throttle_pct", throttle)
         plant.inputs.grade_pct = overrides.value("grade_pct", grade)
+        plant.inputs.brake_nm = brake_nm
         plant.set_gear(int(overrides.value("gear", gear)) or gear)  # an override's gear 0 means none
         self._advance(self.params.period_s)
         if publish:

@@ -13,6 +13,11 @@ its model's reference temperature (``oil_temp_from_can`` 0 in the log). A schedu
 (``oil_temperature_schedule.ScheduledPredictor``) is scheduled by it, and so are the inverse static map and the
 estimators' start; with one, ``reference_predictor`` (the fixed reference model) runs beside it on the same
 duty for the log only (column ``pressure_ref_bar``).
+
+With a ``shift_schedule`` (``tcu_emulator.shift_schedule.ShiftSchedule``: a drive cycle) the TCU selects the
+gear (TCU_TccCommand's ``GearRequest``, from the CAN vehicle speed and throttle) and slip control runs only
+where its lock-up schedule permits it; elsewhere the clutch is open (duty 0, ``TccMode`` 0, the controller
+reset; not a fail-safe) while the estimators run on. Without one ``GearRequest`` is 0 (no request).
 """
 from __future__ import annotations
 
@@ -29,6 +34,7 @@ from tcc_can.enums import ObserverStatus, TccMode
 from tcu_emulator.command_plausibility import CommandPlausibility, CommandPlausibilityParams
 from tcu_emulator.diagnosis import STATE_CODES as DIAG_STATE_CODES
 from tcu_emulator.plausibility import InputPlausibility, InputPlausibilityLimits
+from tcu_emulator.shift_schedule import ShiftScheduleParams
 from tcu_emulator.signal_columns import LUENBERGER, PUBLISHED, ROBUST, column_names, log_only_estimators
 
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
@@ -59,6 +65,8 @@ class TcuParams:
     plausibility: InputPlausibilityLimits = InputPlausibilityLimits()  # what a car can have (E2E-valid inputs)
     # the solenoid current read-back against the commanded duty: a lost command holds the slip integrator
     command_plausibility: CommandPlausibilityParams = CommandPlausibilityParams()
+    # the gear and lock-up schedules, used where a scenario lets the TCU shift (tcu_emulator.shift_schedule)
+    shift_schedule: ShiftScheduleParams = ShiftScheduleParams()
 
 
 class InverseStaticMap:
@@ -139,7 +147,7 @@ class TcuNode:
                  initial_pressure_error_bar: float = 0.0, pressure_loop=None, model_kind: str = "hammerstein",
                  monitor=None, monitored: str | None = None, stamp=frames_carry_node_time,
                  init_from_predictor: bool = True, reference_predictor=None,
-                 reference_oil_temp_degC: float = 80.0):
+                 reference_oil_temp_degC: float = 80.0, shift_schedule=None):
         self.bus = bus
         self.params = params
         self.drivetrain = drivetrain
@@ -170,6 +178,8 @@ class TcuNode:
                                  f"run (estimators: {', '.join(names) or 'none'})")
             self._watch = (monitor, names.index(monitored))
         self.target_slip_rpm = target_slip_rpm
+        self.shift_schedule = shift_schedule
+        self.lockup_permitted = True  # the lock-up schedule's verdict (always, without a shift schedule)
         self.duty_schedule = duty_schedule
         self.initial_pressure_error_bar = initial_pressure_error_bar
         self.init_from_predictor = init_from_predictor
@@ -307,6 +317,9 @@ class TcuNode:
             self.failsafe_entries += 1
         self._was_valid = valid
         command_lost = self.command_check.check(inputs.solenoid_current_A)
+        shift = self.shift_schedule
+        if shift is not None and valid:
+            self.lockup_permitted = shift.update(t_s, inputs.vehicle_speed_kph, inputs.throttle_pct, inputs.gear)
         target = self.overrides.value("target_slip_rpm", self.target_slip_rpm(t_s))
         w_e = inputs.engine_speed_rpm * RADPS_PER_RPM
         w_t = inputs.turbine_speed_rpm * RADPS_PER_RPM
@@ -315,6 +328,13 @@ class TcuNode:
         demand = math.nan
         if not valid:
             # fail-safe: open the clutch (duty 0) until speeds and torque are E2E-VALID and fresh again
+            self.mode, duty = TccMode.OPEN, 0.0
+            self.controller.reset()
+            if self.pressure_loop is not None:
+                self.pressure_loop.reset()
+        elif not self.lockup_permitted:
+            # the lock-up schedule opens the clutch (shift, low gear or speed, overrun): as the fail-safe's
+            # output, but the inputs are good and the estimators run on
             self.mode, duty = TccMode.OPEN, 0.0
             self.controller.reset()
             if self.pressure_loop is not None:
@@ -381,7 +401,8 @@ class TcuNode:
             status = ObserverStatus.INIT
 
         est_bar, pred_bar, luen_bar = self.pressure_est_bar, self.pressure_pred_bar, self.pressure_luen_bar
-        self._send(self.command_sender, {"TccMode": self.mode, "TccDuty": duty, "TargetSlip": target}, t_s)
+        self._send(self.command_sender, {"TccMode": self.mode, "TccDuty": duty, "TargetSlip": target,
+                                         "GearRequest": 0 if shift is None else shift.requested_gear}, t_s)
         self._send(self.observer_sender, {"ObserverStatus": status, "PressureEst": est_bar,
                                           "PressurePred": pred_bar, "PressureLuen": luen_bar}, t_s)
         monitor = self.monitor

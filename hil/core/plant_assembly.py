@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 from hil.core.config import BenchConfig, ConfigError, apply_variation, build
+from hil.core.drive_cycle import load_speed_trace
 from hil.core.scenario import Scenario
+from plant_sim.driver import DriveCycleDriver
 from plant_sim.model import Plant, PlantInputs, PlantParams
 from plant_sim.node import PlantNode, PlantNodeParams, frames_carry_node_time
 
@@ -30,7 +32,19 @@ def build_plant_node(cfg: BenchConfig, scenario: Scenario, bus, codec, stamp=fra
     inputs = PlantInputs(throttle_pct=throttle(0.0), duty_pct=0.0, grade_pct=grade(0.0), gear=gear)
     plant = Plant(params, inputs, scenario.initial_speed_kph / 3.6, scenario.initial_slip_rpm)
 
-    def environment(t_s: float):
-        return throttle(t_s), grade(t_s), gear
+    node_params = node_params or cfg.plant_node
+    shifted_by = 0 if scenario.tcu_shifts else gear  # 0: the gearbox follows the TCU's GearRequest
+    if scenario.drive_cycle:
+        trace = load_speed_trace(scenario.drive_cycle)
+        driver = DriveCycleDriver(trace.t_s, trace.speed_kph)
+        period_s = node_params.period_s
 
-    return PlantNode(bus, codec, plant, environment, node_params or cfg.plant_node, stamp=stamp)
+        def environment(t_s: float):
+            speed_kph = max(plant.outputs().vehicle_speed_mps, 0.0) * 3.6
+            throttle_pct, brake_nm = driver.step(t_s, speed_kph, period_s)
+            return throttle_pct, grade(t_s), shifted_by, brake_nm
+    else:
+        def environment(t_s: float):
+            return throttle(t_s), grade(t_s), shifted_by, 0.0
+
+    return PlantNode(bus, codec, plant, environment, node_params, stamp=stamp)

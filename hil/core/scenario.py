@@ -5,6 +5,11 @@ profiles ``throttle_pct``, ``grade_pct``, ``target_slip_rpm`` (a number, or a li
 points interpolated linearly and held after the last), optional ``variations`` (names from the bench
 config, applied in order), ``plant`` overrides and ``tcu`` options. ``--scenario NAME`` looks for
 ``configs/scenarios/NAME.yaml``.
+
+A drive cycle: ``drive_cycle: NAME`` (a speed trace, ``hil.core.drive_cycle``) puts a driver in the plant's
+environment (``plant_sim.driver``: throttle and brake follow the trace; ``throttle_pct`` is then unused) and
+``tcu_shifts: true`` lets the TCU select the gear (``tcu_emulator.shift_schedule``; the plant's gearbox follows
+TCU_TccCommand's GearRequest from ``gear`` on) and open the clutch outside its lock-up schedule.
 """
 from __future__ import annotations
 
@@ -105,6 +110,8 @@ class Scenario:
     checks: tuple = ()  # hil.scenario_checks.Check entries: pass/fail criteria on summary.json
     controls: tuple = ()  # ((at_s, tcc_can.bench_control.ControlRequest), ...): scripted BENCH_Control (lockstep)
     tcu: TcuScenarioOptions = TcuScenarioOptions()
+    drive_cycle: str = ""  # a speed trace's name or path (hil.core.drive_cycle): a driver follows it
+    tcu_shifts: bool = False  # the TCU's shift and lock-up schedules select the gear and the clutch mode
     source: str = "<defaults>"
 
     def throttle(self) -> Profile:

@@ -2,7 +2,7 @@
 
 Every run gets the same keys, in this order: ``scenario, mode, bus, duration_s, cycles, pressure_error_bar,
 slip_error_rpm, timing, frames, interrupted, e2e, diagnosis, faults_injected, plant, expected_cycles,
-incomplete, replay, status, failure`` (null where a figure does not exist for the kind of run, e.g. a replay's
+incomplete, replay, drive_cycle, status, failure`` (null where a figure does not exist for the kind of run, e.g. a replay's
 plant ticks, or a figure a dead node never reported). ``status`` is ``"ok"``, ``"failed"`` (``failure``:
 ``{node, reason}``, the first thing that went wrong: a node or server death, a bus error, an early stop) or
 ``"interrupted"`` (Ctrl-C / SIGTERM, data kept); ``failure`` is null unless failed. ``warnings``: a list of
@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hil.core import metrics
+from hil.core.drive_cycle import drive_cycle_summary, load_speed_trace
 from hil.core.run_warnings import run_warnings
 from tcu_emulator.adaptive_estimator import AdaptiveStatus
 from tcu_emulator.signal_columns import ADAPTIVE
@@ -29,7 +30,7 @@ STATUS_ENUMS = {ADAPTIVE: AdaptiveStatus}  # the names of an estimator's status 
 LEGACY_ESTIMATOR_KEYS = (("pred", "predictor"), ("luen", "luenberger"), ("kf", "kalman"))
 SUMMARY_KEYS = ("scenario", "mode", "bus", "duration_s", "cycles", "pressure_error_bar", "slip_error_rpm", "timing",
                 "frames", "interrupted", "e2e", "diagnosis", "faults_injected", "plant", "expected_cycles",
-                "incomplete", "replay", "status", "failure", "warnings")
+                "incomplete", "replay", "drive_cycle", "status", "failure", "warnings")
 STATUS_OK, STATUS_FAILED, STATUS_INTERRUPTED = "ok", "failed", "interrupted"
 # added after SUMMARY_KEYS by ``hil run`` when the scenario has checks: [{check, passed, message}] (hil report shows it)
 CHECKS_KEY = "checks"
@@ -143,6 +144,7 @@ class RunFacts:
     plant: PlantFacts = PlantFacts()
     replay: dict | None = None  # replay runs: log, log_frames, input_frames_played, vs_log
     failure: Failure | None = None  # what went wrong first (None: nothing; an incomplete run blames the TCU)
+    drive_cycle: str = ""  # the speed trace a driver followed (scenario drive_cycle; hil.core.drive_cycle)
 
 
 def run_status(facts: RunFacts, cycles: int) -> tuple[str, Failure | None]:
@@ -178,6 +180,8 @@ def build_summary(facts: RunFacts, signals: dict[str, np.ndarray]) -> dict:
         "expected_cycles": facts.expected_cycles,
         "incomplete": facts.incomplete,
         "replay": facts.replay,
+        "drive_cycle": (drive_cycle_summary(load_speed_trace(facts.drive_cycle), signals) if facts.drive_cycle
+                        else None),
         "status": status,
         "failure": failure.to_dict() if failure is not None else None,
         "warnings": run_warnings(facts.mode, facts.frames, facts.e2e, facts.faults_injected),

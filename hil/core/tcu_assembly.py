@@ -22,6 +22,7 @@ from tcu_emulator.oil_temperature_schedule import (
     ScheduledPredictor,
     load_oil_temperature_schedule,
 )
+from tcu_emulator.shift_schedule import ShiftSchedule
 from tcu_emulator.signal_columns import KALMAN
 
 
@@ -101,4 +102,6 @@ def build_tcu_node(cfg: TcuSideConfig, scenario: Scenario, bus, codec, signal_si
                    model_kind=cfg.observer.model, monitor=monitor, monitored=KALMAN if monitor else None,
                    stamp=stamp, init_from_predictor=cfg.observer.init_from_predictor, reference_predictor=reference,
                    reference_oil_temp_degC=(DEFAULT_REFERENCE_OIL_TEMP_DEGC if schedule is None
-                                            else schedule.reference_oil_temp_degC))
+                                            else schedule.reference_oil_temp_degC),
+                   shift_schedule=(ShiftSchedule(cfg.tcu.shift_schedule, len(cfg.calibration.overall_ratio_by_gear))
+                                   if scenario.tcu_shifts else None))

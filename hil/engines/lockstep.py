@@ -158,7 +158,8 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
                      faults_injected={**injected_faults(plant_bus, tcu_bus),
                                       **(flood.counts() if flood is not None else {})}, interrupted=interrupted,
                      expected_cycles=n_cycles, plant=PlantFacts(ticks=int(round(plant_node.plant.t_s / period)),
-                                                       timing={"compute_us": plant_compute.compute_us()}))
+                                                       timing={"compute_us": plant_compute.compute_us()}),
+                     drive_cycle=scenario.drive_cycle)
     summary = build_summary(facts, signals)
     if run_dir:
         recorder.write_json(os.path.join(run_dir, "summary.json"), summary)

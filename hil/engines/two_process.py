@@ -321,7 +321,7 @@ def merge_results(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_s: fl
         # cycles skipped after a stall are deadline misses, not a stopped TCU
         incomplete=(not interrupted) and (cycles + int(misses) < expected_cycles - 1),
         plant=PlantFacts(ticks=plant_result.get("ticks"), timing=plant_result.get("timing")),
-        failure=failure)
+        failure=failure, drive_cycle=scenario.drive_cycle)
     summary = build_summary(facts, signals)
     recorder.write_json(os.path.join(out_dir, "summary.json"), summary)
     return summary
