@@ -9,7 +9,7 @@ import pytest
 from hil.core.checks import bench_checks, evaluate
 from hil.core.config import load_bench_config
 from hil.core.plant_assembly import build_plant_node
-from hil.core.scenario import load_scenario
+from hil.core.scenario import load_scenario, with_duration
 from hil.engines.lockstep import run_lockstep
 from tcc_can import messages
 from tcc_can.codec import Codec
@@ -75,3 +75,26 @@ def test_a_command_without_gear_request_is_the_old_frame():
     frame = _command(codec, 0)
     assert bytes(frame.data[6:]) == b"\x00\x00"
     assert _command(codec, 3).data[6] == 3
+
+
+@pytest.mark.slow
+def test_whole_wltc_figures():
+    """``hil run --lockstep --scenario wltc --duration 1800`` (the whole cycle, ~40 s wall): the README's figures.
+    Whole-run pressure RMS (open clutch included, 1.3-1.7 bar) is the model's duty-0 offset; scored in slip control
+    the estimators are within 0.2 bar; the adaptive estimator diverges (it is not run for a drive cycle's
+    open clutch and large slips: status AMBIGUOUS most of the cycle)."""
+    summary = run_lockstep(load_bench_config(), with_duration(load_scenario("wltc"), 1800.0), None).summary
+    d = summary["drive_cycle"]
+    assert d["speed_rms_kph"] == pytest.approx(1.45, abs=0.005)
+    assert d["speed_max_abs_kph"] == pytest.approx(4.91, abs=0.005)
+    assert d["gears_used"] == 4 and d["gear_changes"] == 132
+    assert d["slip_control_share"] == pytest.approx(0.364, abs=0.0005)
+    rms = {name: f["rms"] for name, f in d["slip_control"].items()}
+    assert rms["est"] == pytest.approx(0.162, abs=0.0005)
+    assert rms["luen"] == pytest.approx(0.155, abs=0.0005)
+    assert rms["kf"] == pytest.approx(0.190, abs=0.0005)
+    assert rms["pred"] == pytest.approx(0.177, abs=0.0005)
+    whole = {name: f["rms_bar"] for name, f in summary["pressure_error_bar"]["estimators"].items()}
+    assert whole["est"] == pytest.approx(1.446, abs=0.0005) and whole["pred"] == pytest.approx(1.745, abs=0.0005)
+    assert summary["pressure_error_bar"]["estimators"]["adaptive"]["diverged"] is True
+    assert summary["e2e"]["failsafe_entries"] == 0 and summary["frames"]["rejected"] == 0
