@@ -404,3 +404,18 @@ def test_ctrl_c_interrupts_hil_even_when_sigint_came_in_ignored(tmp_path):
     assert proc.returncode == 130, stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"] is True and summary["status"] == "interrupted"
+
+
+def test_a_real_time_node_gives_back_the_signal_handlers_it_found(tmp_path):
+    """A node run in-process (a test, a script) leaves SIGTERM/SIGINT as it found them: an ignored SIGTERM left
+    behind was inherited by every process started later (the child-dies-with-its-parent test then failed)."""
+    from hil.core.config import load_bench_config
+    from hil.core.scenario import load_scenario
+    from hil.core.tcu_config import BusConfig
+    from hil.engines.realtime_plant import run_plant_realtime
+
+    before = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    run_plant_realtime(load_bench_config(), load_scenario("slip-steps"),
+                       BusConfig(interface="virtual", channel="handlers-back"), 0.1, str(tmp_path),
+                       wait_for_tcu=False)
+    assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)) == before

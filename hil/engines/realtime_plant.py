@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import os
-import signal
 
 import can
 
@@ -84,27 +83,29 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     except (can.CanError, OSError) as exc:  # the bus went away: report it after writing the results
         failure = f"bus failed after {ticks} ticks: {exc}"
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        stop.ignore()  # a second signal must not cut the files short
         if can_log is not None:
             can_log.stop()
         try:
             bus.shutdown()
         except (can.CanError, OSError):
             pass
-    result = {"ticks": ticks, "sim_time_s": sim_t, "tx": node.tx_frames - frames_dropped(bus), "failure": failure,
-              "saturated": node.saturated_signals, "faults_injected": injected_faults(bus),
-              "receive": {"accepted": node.receiver.stats.accepted, "lost": node.receiver.stats.lost,
-                          "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason),
-                          "ignored_by_reason": dict(node.receiver.stats.ignored_by_reason)},
-              "timing": {"period_us": period_statistics_us(scheduler.period_histogram),
-                         "deadline_misses": scheduler.deadline_misses, "compute_us": telemetry.compute_us(),
-                         "period_deviation_us": telemetry.period_deviation_us()}}
-    if out_dir:
-        os.makedirs(out_dir, exist_ok=True)
-        recorder.write_json(os.path.join(out_dir, PLANT_RESULT_FILE), result)
-    if can_log is not None and recorder.MF4_FORMAT in log_formats and os.path.exists(can_log.path):
-        write_mf4(os.path.join(out_dir, MF4_FILE), can_log.path)  # no signals.csv: the time base is the first frame
-    if failure:
-        raise RuntimeError(failure)
-    return result
+    try:  # the results written, the handlers the node found go back
+        result = {"ticks": ticks, "sim_time_s": sim_t, "tx": node.tx_frames - frames_dropped(bus), "failure": failure,
+                  "saturated": node.saturated_signals, "faults_injected": injected_faults(bus),
+                  "receive": {"accepted": node.receiver.stats.accepted, "lost": node.receiver.stats.lost,
+                              "rejected_by_reason": dict(node.receiver.stats.rejected_by_reason),
+                              "ignored_by_reason": dict(node.receiver.stats.ignored_by_reason)},
+                  "timing": {"period_us": period_statistics_us(scheduler.period_histogram),
+                             "deadline_misses": scheduler.deadline_misses, "compute_us": telemetry.compute_us(),
+                             "period_deviation_us": telemetry.period_deviation_us()}}
+        if out_dir:
+            os.makedirs(out_dir, exist_ok=True)
+            recorder.write_json(os.path.join(out_dir, PLANT_RESULT_FILE), result)
+        if can_log is not None and recorder.MF4_FORMAT in log_formats and os.path.exists(can_log.path):
+            write_mf4(os.path.join(out_dir, MF4_FILE), can_log.path)  # no signals.csv: the time base is the first frame
+        if failure:
+            raise RuntimeError(failure)
+        return result
+    finally:
+        stop.restore()

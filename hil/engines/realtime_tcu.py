@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import os
-import signal
 import time
 
 import can
@@ -79,32 +78,34 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
     except (can.CanError, OSError) as exc:  # the bus went away: keep what was recorded, then report
         failure = f"bus failed after {node.k} cycles: {exc}"
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second signal must not cut the files short
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        stop.ignore()  # a second signal must not cut the files short
         sink.close()
         can_log.stop()
         try:
             bus.shutdown()
         except (can.CanError, OSError):
             pass
-    stats = node.receiver.stats
-    result = {"cycles": node.k, "tx": node.tx_frames - frames_dropped(bus), "saturated": node.saturated_signals,
-              "e2e": node.e2e_summary(), "faults_injected": injected_faults(bus),
-              "diagnosis": node.monitor.summary() if node.monitor is not None else None,
-              "receive": {"accepted": stats.accepted, "lost": stats.lost,
-                          "rejected_by_reason": dict(stats.rejected_by_reason),
-                          "ignored_by_reason": dict(stats.ignored_by_reason)},
-              "timing": {"period_us": period_statistics_us(scheduler.period_histogram),
-                         "deadline_misses": scheduler.deadline_misses, "clock": "monotonic",
-                         "compute_us": telemetry.compute_us(), "period_deviation_us": telemetry.period_deviation_us()},
-              # the figures of what signals.csv holds (hil run's summary.json recomputes the same from it)
-              "errors": error_summary(recorder.read_signals_csv(sink.path)),
-              "can_log": can_log.order_statistics(),  # frames the log put back in time order (recorder.CanLog)
-              "failure": failure}
-    recorder.write_json(os.path.join(out_dir, TCU_RESULT_FILE), result)
-    if recorder.MF4_FORMAT in log_formats and os.path.exists(os.path.join(out_dir, recorder.CAN_LOG_FILE)):
-        write_mf4(os.path.join(out_dir, MF4_FILE), os.path.join(out_dir, recorder.CAN_LOG_FILE),
-                  os.path.join(out_dir, SIGNALS_FILE), t0_s=t0_wall_s)
-    if failure:
-        raise RuntimeError(f"{failure} (signals.csv and can.blf in {out_dir} hold what was recorded)")
-    return result
+    try:  # the results written, the handlers the node found go back
+        stats = node.receiver.stats
+        result = {"cycles": node.k, "tx": node.tx_frames - frames_dropped(bus), "saturated": node.saturated_signals,
+                  "e2e": node.e2e_summary(), "faults_injected": injected_faults(bus),
+                  "diagnosis": node.monitor.summary() if node.monitor is not None else None,
+                  "receive": {"accepted": stats.accepted, "lost": stats.lost,
+                              "rejected_by_reason": dict(stats.rejected_by_reason),
+                              "ignored_by_reason": dict(stats.ignored_by_reason)},
+                  "timing": {"period_us": period_statistics_us(scheduler.period_histogram),
+                             "deadline_misses": scheduler.deadline_misses, "clock": "monotonic",
+                             "compute_us": telemetry.compute_us(), "period_deviation_us": telemetry.period_deviation_us()},
+                  # the figures of what signals.csv holds (hil run's summary.json recomputes the same from it)
+                  "errors": error_summary(recorder.read_signals_csv(sink.path)),
+                  "can_log": can_log.order_statistics(),  # frames the log put back in time order (recorder.CanLog)
+                  "failure": failure}
+        recorder.write_json(os.path.join(out_dir, TCU_RESULT_FILE), result)
+        if recorder.MF4_FORMAT in log_formats and os.path.exists(os.path.join(out_dir, recorder.CAN_LOG_FILE)):
+            write_mf4(os.path.join(out_dir, MF4_FILE), os.path.join(out_dir, recorder.CAN_LOG_FILE),
+                      os.path.join(out_dir, SIGNALS_FILE), t0_s=t0_wall_s)
+        if failure:
+            raise RuntimeError(f"{failure} (signals.csv and can.blf in {out_dir} hold what was recorded)")
+        return result
+    finally:
+        stop.restore()
