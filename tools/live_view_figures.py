@@ -2,16 +2,18 @@
 
     .venv/bin/python tools/live_view_figures.py [--repeats 3] [--duration 20] [--out runs/live-view]
 
-Runs ``hil run --bus remote --duration D`` with the live view on and with ``--quiet``, interleaved (on, off,
-on, off, ...) so the machine's load falls on both alike, and prints per setting the median (and range) of the
-TCU's compute time p99 (``timing.compute_us.p99``), its period p99 and its deadline misses, from each run's
-summary.json. The view's listener is one more client of the bus server; it sends nothing.
+Runs ``hil run --bus remote --duration D`` on a pseudo-terminal (the status line is drawn only on a
+terminal) with the live view on and with ``--quiet``, interleaved (on, off, on, off, ...) so the machine's
+load falls on both alike, and prints per setting the median (and range) of the TCU's compute time p99
+(``timing.compute_us.p99``), its period p99 and its deadline misses, from each run's summary.json. The
+view's listener is one more client of the bus server; it sends nothing.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import pty
 import statistics
 import subprocess
 import sys
@@ -21,11 +23,25 @@ PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def one_run(out: str, duration_s: float, quiet: bool) -> dict:
     cmd = [sys.executable, "-m", "hil.cli", "run", "--bus", "remote", "--duration", f"{duration_s}", "--out", out]
-    subprocess.run(cmd + (["--quiet"] if quiet else []), cwd=PROJECT, check=True, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL)
+    controller, terminal = pty.openpty()  # a terminal, as a user's: the status line is drawn only there
+    proc = subprocess.Popen(cmd + (["--quiet"] if quiet else []), cwd=PROJECT, stdout=terminal, stderr=terminal,
+                            stdin=subprocess.DEVNULL, close_fds=True)
+    os.close(terminal)
+    drawn = False  # whether a status line ("\rt ...") reached the terminal
+    while True:
+        try:
+            chunk = os.read(controller, 4096)
+        except OSError:  # the run closed the terminal
+            break
+        if not chunk:
+            break
+        drawn = drawn or b"\rt " in chunk
+    os.close(controller)
+    if proc.wait() != 0:
+        raise SystemExit(f"{' '.join(cmd)}: exit {proc.returncode}")
     with open(os.path.join(out, "summary.json"), encoding="utf-8") as fh:
         timing = json.load(fh)["timing"]
-    return {"compute_p99_us": (timing.get("compute_us") or {}).get("p99"),
+    return {"status_line_drawn": drawn, "compute_p99_us": (timing.get("compute_us") or {}).get("p99"),
             "period_p99_us": timing["period_us"]["p99"], "deadline_misses": timing["deadline_misses"]}
 
 
