@@ -3,8 +3,10 @@
 the driver (plant side), the brake in the plant, the TCU's shift and lock-up schedules."""
 import math
 
+import numpy as np
 import pytest
 
+from hil.core import metrics
 from hil.core.config_loader import ConfigError
 from hil.core.drive_cycle import load_speed_trace
 from plant_sim.driver import DriveCycleDriver, DriverParams
@@ -142,3 +144,18 @@ def test_schedules_without_hysteresis_or_in_the_wrong_shape_are_refused():
         _schedule(up_light_kph=(18.0, 35.0))
     with pytest.raises(ValueError, match="lockup_gears"):
         _schedule(lockup_gears=(5,))
+
+
+# -- the figures (hil.core.metrics.drive_cycle_figures) -------------------------------------------------
+def test_drive_cycle_figures_against_hand_computed_values():
+    t = np.arange(0.0, 4.0, 0.5)  # 8 samples; slip control from 1.0 s, scored from 2.0 s (SETTLE_S 1 s)
+    signals = {"t_s": t, "inputs_valid": np.ones(8), "vehicle_speed_kph": np.array([0, 1, 2, 3, 4, 5, 6, 7.0]),
+               "gear": np.array([1, 1, 2, 2, 3, 2, 3, 4.0]), "mode": np.array([0, 0, 1, 1, 1, 1, 1, 0.0]),
+               "pressure_true_bar": np.ones(8), "pressure_demand_bar": np.zeros(8),
+               "pressure_est_bar": np.array([9, 9, 9, 9, 1.3, 0.9, 1.0, 9.0]), "pressure_kf_bar": np.full(8, np.nan)}
+    f = metrics.drive_cycle_figures(signals, np.array([0, 1, 2, 3, 4, 5, 6, 4.0]))  # last sample 3 km/h fast
+    assert f["speed_rms_kph"] == pytest.approx(math.sqrt(9 / 8)) and f["speed_max_abs_kph"] == 3.0
+    assert (f["gears_used"], f["gear_max"], f["gear_changes"]) == (4, 4, 5)
+    assert f["slip_control_share"] == 5 / 8 and f["slip_control_samples"] == 3  # 2.0, 2.5, 3.0 s
+    assert f["slip_control"] == {"est": {"rms": pytest.approx(math.sqrt((0.09 + 0.01) / 3)),
+                                         "max_abs": pytest.approx(0.3)}}  # kf: no finite value, no figures

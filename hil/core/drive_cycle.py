@@ -2,7 +2,7 @@
 
 ``wltc_class3b.csv``: the WLTC class 3b (UNECE GTR No. 15; EU 2017/1151 Annex XXI, Sub-Annex 1), 1801 samples
 at 0-1800 s, max 131.3 km/h, 23.27 km; the file's header names where the numbers were read from.
-``drive_cycle_summary``: the figures of a run that drove one (speed tracking, gears, slip control, estimators).
+A run's figures against its trace are ``hil.core.metrics.drive_cycle_figures``'s.
 """
 from __future__ import annotations
 
@@ -11,9 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hil.core import metrics
 from hil.core.config_loader import CONFIG_DIR, ConfigError
-from tcc_can.enums import TccMode
 
 CYCLE_DIR = os.path.join(CONFIG_DIR, "cycles")
 
@@ -67,33 +65,3 @@ def load_speed_trace(name_or_path: str) -> SpeedTrace:
 def trace_speed_kph(trace: SpeedTrace, t_s: np.ndarray) -> np.ndarray:
     """The trace's speed (km/h) at the times ``t_s`` (s): linear between its points, held after the last."""
     return np.interp(t_s, np.asarray(trace.t_s), np.asarray(trace.speed_kph))
-
-
-def drive_cycle_summary(trace: SpeedTrace, signals: dict[str, np.ndarray]) -> dict:
-    """``summary.json`` → ``drive_cycle`` of a run that followed ``trace`` (from its TCU's signals).
-
-    ``speed_rms_kph`` / ``speed_max_abs_kph``: the vehicle speed on CAN against the trace over the run;
-    ``gears_used`` (how many distinct gears), ``gear_max``, ``gear_changes`` (changes of the engaged gear);
-    ``slip_control_share`` (share of cycles in TccMode 1); ``slip_control``: per estimator the pressure error's
-    ``rms`` and ``max_abs`` (bar) over the cycles in slip control with valid inputs, from ``metrics.SETTLE_S``
-    after the first (the whole-run figures are ``pressure_error_bar``'s, the open clutch included).
-    """
-    t = signals["t_s"]
-    valid = signals["inputs_valid"] > 0 if "inputs_valid" in signals else np.ones(t.shape, dtype=bool)
-    speed_error = signals["vehicle_speed_kph"] - trace_speed_kph(trace, t)
-    gear = signals["gear"][valid]
-    gear = gear[gear >= 1]
-    control = valid & (signals["mode"] == int(TccMode.SLIP_CONTROL)) & np.isfinite(signals[metrics.TRUTH_COLUMN])
-    if control.any():
-        control &= t >= t[control][0] + metrics.SETTLE_S - metrics.TIME_TOL_S
-    by_estimator = {}
-    for name, column in metrics.estimator_columns(signals).items():
-        err = (signals[column] - signals[metrics.TRUTH_COLUMN])[control]
-        if np.isfinite(signals[column]).any():
-            by_estimator[name] = {"rms": metrics.rms(err), "max_abs": metrics.max_abs(err)}
-    return {"cycle": trace.name, "cycle_duration_s": trace.duration_s,
-            "speed_rms_kph": metrics.rms(speed_error), "speed_max_abs_kph": metrics.max_abs(speed_error),
-            "gears_used": int(np.unique(gear).size), "gear_max": int(gear.max()) if gear.size else None,
-            "gear_changes": int(np.count_nonzero(np.diff(gear))),
-            "slip_control_share": float(np.mean(signals["mode"] == int(TccMode.SLIP_CONTROL))) if t.size else None,
-            "slip_control_samples": int(control.sum()), "slip_control": by_estimator}

@@ -18,6 +18,10 @@ estimation start (None if it never does). An estimator *diverged* if its estimat
 **Slip.** Slip error = ``slip_rpm - target_slip_rpm`` (rpm), over the samples in slip control
 (``mode`` = slip control) from ``SLIP_SETTLE_S`` = 2 s after the first sample: RMS, max |error|, mean;
 ``steady_*`` over those of them at least ``STEADY_AFTER_STEP_S`` = 3 s after the last target change.
+**A drive cycle** (``drive_cycle_figures``, given the trace's speed at the samples' times): vehicle speed
+error against the trace over the run; gears used and changes (valid inputs); the share of cycles in slip
+control; each estimator's RMS and max |error| over the samples in slip control with valid inputs and a finite
+truth, from ``SETTLE_S`` after the first of them (re-entries after the open clutch included).
 Times are compared to within ``TIME_TOL_S`` = 1 µs, so ``signals.csv`` (times at 6 digits) and the run in
 memory select the same samples.
 
@@ -210,3 +214,29 @@ def slip_figures(signals: dict[str, np.ndarray]) -> SlipFigures:
     return SlipFigures(rms=rms(e), max_abs=max_abs(e), mean=float(np.mean(e)) if e.size else None,
                        samples=int(e.size), steady_rms=rms(s), steady_max_abs=max_abs(s),
                        steady_samples=int(s.size))
+
+
+# -- drive cycle --------------------------------------------------------------------------------------
+def drive_cycle_figures(signals: dict[str, np.ndarray], target_speed_kph: np.ndarray) -> dict:
+    """``speed_rms_kph`` / ``speed_max_abs_kph`` (``vehicle_speed_kph`` against ``target_speed_kph`` at each
+    sample), ``gears_used`` (distinct gears), ``gear_max``, ``gear_changes``, ``slip_control_share``,
+    ``slip_control_samples`` and ``slip_control``: ``{name: {rms, max_abs}}`` (bar) per estimator (module doc)."""
+    t = signals["t_s"]
+    valid = signals["inputs_valid"] > 0 if "inputs_valid" in signals else np.ones(t.shape, dtype=bool)
+    speed_error = signals["vehicle_speed_kph"] - target_speed_kph
+    gear = signals["gear"][valid]
+    gear = gear[gear >= 1]
+    in_control = signals["mode"] == TccMode.SLIP_CONTROL
+    control = valid & in_control & np.isfinite(signals[TRUTH_COLUMN])
+    if control.any():
+        control &= t >= t[control][0] + SETTLE_S - TIME_TOL_S
+    by_estimator = {}
+    for name, column in estimator_columns(signals).items():
+        if np.isfinite(signals[column]).any():
+            err = (signals[column] - signals[TRUTH_COLUMN])[control]
+            by_estimator[name] = {"rms": rms(err), "max_abs": max_abs(err)}
+    return {"speed_rms_kph": rms(speed_error), "speed_max_abs_kph": max_abs(speed_error),
+            "gears_used": int(np.unique(gear).size), "gear_max": int(gear.max()) if gear.size else None,
+            "gear_changes": int(np.count_nonzero(np.diff(gear))),
+            "slip_control_share": float(np.mean(in_control)) if t.size else None,
+            "slip_control_samples": int(control.sum()), "slip_control": by_estimator}

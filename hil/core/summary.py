@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hil.core import metrics
-from hil.core.drive_cycle import drive_cycle_summary, load_speed_trace
+from hil.core.drive_cycle import load_speed_trace, trace_speed_kph
 from hil.core.run_warnings import run_warnings
 from tcu_emulator.adaptive_estimator import AdaptiveStatus
 from tcu_emulator.signal_columns import ADAPTIVE
@@ -93,6 +93,13 @@ def slip_error_summary(signals: dict[str, np.ndarray]) -> dict:
     return {"rms": s.rms, "max_abs": s.max_abs, "mean": s.mean, "from_s": metrics.SLIP_SETTLE_S,
             "samples": s.samples, "steady_rms": s.steady_rms, "steady_max_abs": s.steady_max_abs,
             "steady_after_step_s": metrics.STEADY_AFTER_STEP_S, "steady_samples": s.steady_samples}
+
+
+def drive_cycle_summary(cycle: str, signals: dict[str, np.ndarray]) -> dict:
+    """``drive_cycle``: the trace's name and length (s) and ``metrics.drive_cycle_figures`` against it."""
+    trace = load_speed_trace(cycle)
+    return {"cycle": trace.name, "cycle_duration_s": trace.duration_s,
+            **metrics.drive_cycle_figures(signals, trace_speed_kph(trace, signals["t_s"]))}
 
 
 def error_summary(signals: dict[str, np.ndarray]) -> dict:
@@ -180,8 +187,7 @@ def build_summary(facts: RunFacts, signals: dict[str, np.ndarray]) -> dict:
         "expected_cycles": facts.expected_cycles,
         "incomplete": facts.incomplete,
         "replay": facts.replay,
-        "drive_cycle": (drive_cycle_summary(load_speed_trace(facts.drive_cycle), signals) if facts.drive_cycle
-                        else None),
+        "drive_cycle": drive_cycle_summary(facts.drive_cycle, signals) if facts.drive_cycle else None,
         "status": status,
         "failure": failure.to_dict() if failure is not None else None,
         "warnings": run_warnings(facts.mode, facts.frames, facts.e2e, facts.faults_injected),
