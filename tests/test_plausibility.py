@@ -98,8 +98,10 @@ def test_envelope_holds_the_idle_governors_reserve():
 
 def test_dbc_ranges_and_value_tables():
     ranges = DbcRanges([CODEC.spec(messages.TCC_COMMAND)])
-    ok = {"TccMode": 1, "TccDuty": 100.0, "TargetSlip": 80.0}
+    ok = {"TccMode": 1, "TccDuty": 100.0, "TargetSlip": 80.0, "GearRequest": 0}  # as decoded: every signal
     assert ranges.problem(messages.TCC_COMMAND, ok) is None
+    assert ranges.problem(messages.TCC_COMMAND, {**ok, "GearRequest": 5}) == \
+        "TCU_TccCommand.GearRequest 5 outside its DBC range [0, 4]"
     assert ranges.problem(messages.TCC_COMMAND, {**ok, "TccDuty": 100.01}) == \
         "TCU_TccCommand.TccDuty 100.01 outside its DBC range [0, 100]"
     assert ranges.problem(messages.TCC_COMMAND, {**ok, "TccMode": 9}) == \
