@@ -4,12 +4,14 @@ scenario lets the TCU shift."""
 import dataclasses
 
 import can
+import numpy as np
 import pytest
 
 from hil.core.checks import bench_checks, evaluate
 from hil.core.config import load_bench_config
 from hil.core.plant_assembly import build_plant_node
 from hil.core.scenario import load_scenario, with_duration
+from hil.engines.batch import BatchEngine
 from hil.engines.lockstep import run_lockstep
 from tcc_can import messages
 from tcc_can.codec import Codec
@@ -98,3 +100,14 @@ def test_whole_wltc_figures():
     assert whole["est"] == pytest.approx(1.446, abs=0.0005) and whole["pred"] == pytest.approx(1.745, abs=0.0005)
     assert summary["pressure_error_bar"]["estimators"]["adaptive"]["diverged"] is True
     assert summary["e2e"]["failsafe_entries"] == 0 and summary["frames"]["rejected"] == 0
+
+
+def test_the_batch_engine_drives_the_cycle_as_lockstep():
+    """60 s of wltc (gears 1-2, the GearRequest through the batch engine's signal codec): the same signals,
+    bit for bit, and the same drive_cycle figures."""
+    cfg, scenario = load_bench_config(), with_duration(load_scenario("wltc"), 60.0)
+    lock, batch = run_lockstep(cfg, scenario, None), BatchEngine().run(cfg, scenario)
+    assert lock.summary["drive_cycle"] == batch.summary["drive_cycle"]
+    assert lock.summary["drive_cycle"]["gear_changes"] >= 3
+    for column, values in lock.signals.items():
+        np.testing.assert_array_equal(batch.signals[column], values, err_msg=column)

@@ -130,7 +130,8 @@ class BatchEngine:
                                                           tcu.saturated_signals + plant_node.saturated_signals),
                          e2e=tcu.e2e_summary(), diagnosis=tcu.monitor.summary() if tcu.monitor is not None else None,
                          expected_cycles=n_cycles,
-                         plant=PlantFacts(ticks=int(round(plant_node.plant.t_s / period))))
+                         plant=PlantFacts(ticks=int(round(plant_node.plant.t_s / period))),
+                         drive_cycle=scenario.drive_cycle)
         return BatchResult(build_summary(facts, signals), signals)
 
 
