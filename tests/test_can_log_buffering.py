@@ -5,8 +5,10 @@ import random
 
 import can
 import numpy as np
+import pytest
 
 from hil.core import recorder
+from hil.core.signal_log import CsvSignalSink
 
 WINDOW_S = recorder.REORDER_WINDOW_S
 
@@ -93,3 +95,26 @@ def test_a_frame_later_than_the_window_is_kept_and_counted(tmp_path):
     times = np.array([m.timestamp for m in read])
     back = np.flatnonzero(np.diff(times) < 0) + 1
     assert len(back) == 1 and abs(times[back[0]] - late.timestamp) < 1e-5  # at its own time: one step back
+
+
+def test_deferred_flushes_run_only_when_the_task_asks(tmp_path):
+    """A real-time node's logs flush after its cycle's work (flush_if_due), never inside a frame's log call:
+    the once-a-second flush was the TCU's compute p99."""
+    log = recorder.CanLog(str(tmp_path / "can.blf"), defer_flushes=True)
+    log.on_message_received(can.Message(arbitration_id=0x100, data=bytes(8), timestamp=100.0))
+    assert log.flush_due and log.flush_if_due() and not log.flush_due  # the first frame's flush (nothing old yet)
+    for k in range(1, 11):  # 100.1 .. 101.0 s: the frame at 101.0 s makes the next flush due
+        log.on_message_received(can.Message(arbitration_id=0x100, data=bytes(8), timestamp=100.0 + 0.1 * k))
+    assert log.flush_due and not (tmp_path / "can.blf").exists()  # due, not done inside the log call
+    assert log.flush_if_due() and not log.flush_due
+    stamps = [m.timestamp for m in can.BLFReader(str(tmp_path / "can.blf"))]
+    assert len(stamps) == 10 and np.diff(stamps) == pytest.approx([0.1] * 9, abs=1e-6)  # 100.0..100.9 s: up to
+    # the reorder window before the newest frame
+    assert not log.flush_if_due()  # nothing due: nothing done
+    sink = CsvSignalSink(str(tmp_path / "signals.csv"), defer_flushes=True)
+    sink.start(("t_s", "x"))
+    sink.append((0.0, 1.0))
+    assert sink.flush_due and (tmp_path / "signals.csv").read_text() == ""
+    assert sink.flush_if_due() and (tmp_path / "signals.csv").read_text() == "t_s,x\n0,1\n"
+    sink.close()
+    log.stop()

@@ -107,7 +107,8 @@ class CanLog(can.Listener):
     out of order, and counted (``late_frames``).
 
     Flushes: at the first frame, then whenever the newest frame is ``flush_every_s`` after what the last
-    flush wrote up to. Crash-safe: each flush leaves every file complete (a BLF file with its header,
+    flush wrote up to; with ``defer_flushes`` (the real-time nodes) the frame only marks the flush due and the
+    task runs it after its cycle's work (``flush_if_due``), so it is not in the cycle's compute time. Crash-safe: each flush leaves every file complete (a BLF file with its header,
     ``DurableBLFWriter``; a text log flushed), so a killed node loses at most the last ``flush_every_s`` of
     frame time and leaves readable files with absolute timestamps. The bench is one bus, logged as
     channel 1: a transport's channel name (a virtual channel, a python-can-remote URL) is dropped, since BLF
@@ -116,7 +117,7 @@ class CanLog(can.Listener):
     """
 
     def __init__(self, paths: str | Sequence[str], flush_every_s: float = FLUSH_EVERY_S,
-                 reorder_window_s: float = REORDER_WINDOW_S):
+                 reorder_window_s: float = REORDER_WINDOW_S, defer_flushes: bool = False):
         self.paths = [paths] if isinstance(paths, str) else list(paths)
         if not self.paths:
             raise ValueError("CanLog needs at least one file")
@@ -131,6 +132,10 @@ class CanLog(can.Listener):
         self._newest_s = -math.inf  # the latest timestamp seen
         self._next_flush_s = -math.inf
         self._written_to_s = -math.inf  # the timestamp of the last frame written
+        # a real-time task flushes after its cycle's work (flush_if_due), not inside it: the once-a-second
+        # flush (~1 ms) was the TCU's compute p99 (1.4 ms with it, 0.4-0.7 ms without, idle machine)
+        self.defer_flushes = defer_flushes
+        self.flush_due = False
 
     def on_message_received(self, msg: can.Message) -> None:
         msg.channel = None
@@ -138,7 +143,10 @@ class CanLog(can.Listener):
         if msg.timestamp > self._newest_s:
             self._newest_s = msg.timestamp
             if msg.timestamp >= self._next_flush_s:
-                self.flush()
+                if self.defer_flushes:
+                    self.flush_due = True
+                else:
+                    self.flush()
         elif msg.timestamp < self._newest_s:
             self.reordered_frames += 1
             if self._newest_s - msg.timestamp > self.max_reorder_s:
@@ -181,6 +189,14 @@ class CanLog(can.Listener):
             file = getattr(writer, "file", None)  # python-can's text writers (ASC, candump .log...)
             if file is not None:
                 file.flush()
+
+    def flush_if_due(self) -> bool:
+        """With ``defer_flushes``: the flush a frame made due, now (after the cycle's work); whether one ran."""
+        if not self.flush_due:
+            return False
+        self.flush_due = False
+        self.flush()
+        return True
 
     def stop(self) -> None:
         self._write_pending(math.inf)

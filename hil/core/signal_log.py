@@ -29,11 +29,14 @@ def csv_fields(row: tuple) -> list:
 class CsvSignalSink:
     """``signals.csv`` written as the run goes: the header at ``start``, each row as it comes, flushed to the
     file at least once a second of node time (the first column, ``t_s``) and at ``close``. A run that is
-    killed keeps everything up to its last flush."""
+    killed keeps everything up to its last flush. ``defer_flushes``: a row only marks the flush due and the
+    real-time task runs it after its cycle's work (``flush_if_due``)."""
 
-    def __init__(self, path: str, flush_every_s: float = FLUSH_EVERY_S):
+    def __init__(self, path: str, flush_every_s: float = FLUSH_EVERY_S, defer_flushes: bool = False):
         self.path = path
         self.flush_every_s = flush_every_s
+        self.defer_flushes = defer_flushes  # real time: flush_if_due() after the cycle's work, not inside it
+        self.flush_due = False
         self.rows_written = 0
         self._fh: TextIO | None = None
         self._writerow: Callable[[Iterable[Any]], Any] = self._not_started
@@ -59,8 +62,19 @@ class CsvSignalSink:
         self.rows_written += 1
         t_s = row[0]
         if t_s >= self._next_flush_s:
-            self._flush()
+            if self.defer_flushes:
+                self.flush_due = True
+            else:
+                self._flush()
             self._next_flush_s = t_s + self.flush_every_s - TIME_TOLERANCE_S
+
+    def flush_if_due(self) -> bool:
+        """With ``defer_flushes``: the flush a row made due, now (after the cycle's work); whether one ran."""
+        if not self.flush_due:
+            return False
+        self.flush_due = False
+        self._flush()
+        return True
 
     def close(self) -> None:
         """Flush and close the file (again: nothing happens); a sink never started has no file."""

@@ -42,7 +42,7 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
     can_log = None
     if out_dir and log_formats:
         os.makedirs(out_dir, exist_ok=True)
-        can_log = recorder.CanLog(recorder.can_log_paths(out_dir, log_formats))
+        can_log = recorder.CanLog(recorder.can_log_paths(out_dir, log_formats), defer_flushes=True)
     bus = open_bus(bus_cfg)
     bus = with_faults(recorder.LoggedBus(bus, can_log) if can_log is not None else bus, scenario, codec,
                       frame_clock)
@@ -74,12 +74,16 @@ def run_plant_realtime(cfg: BenchConfig, scenario, bus_cfg: BusConfig, duration_
                 node.publish(sim_t)
                 if started:
                     node.last_command_s = sim_t
+                if can_log is not None:
+                    can_log.flush_if_due()
                 continue
             for k in range(timing.missed_before + 1):  # stay with real time after a stall, publish once
                 node.tick(sim_t, publish=k == timing.missed_before)
                 sim_t += period
                 ticks += 1
             telemetry.worked(timing.start_s, clock.now())
+            if can_log is not None:
+                can_log.flush_if_due()  # after the cycle's work, not in its compute time
     except (can.CanError, OSError) as exc:  # the bus went away: report it after writing the results
         failure = f"bus failed after {ticks} ticks: {exc}"
     finally:

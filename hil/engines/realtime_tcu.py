@@ -19,6 +19,7 @@ from hil.core.tcu_assembly import build_tcu_node
 from hil.core.tcu_config import BusConfig, TcuSideConfig
 from hil.engines.stop import StopRequest
 from tcc_can.codec import Codec
+from tcu_emulator.duration_histogram import DurationHistogramUs
 from tcu_emulator.scheduler import PeriodicScheduler, RealClock, period_statistics_us
 
 TCU_RESULT_FILE = "tcu.json"
@@ -34,7 +35,8 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
     ``can.mf4`` at the end (from can.blf and signals.csv, on the time base of tcu.started).
 
     ``timing``: the scheduler's ``period_us`` and ``deadline_misses``, and ``compute_us`` (each cycle's execution
-    time, from its start to the end of its work: CAN in, the TCU, CAN out, the logs) and ``period_deviation_us``
+    time, from its start to the end of its work: CAN in, the TCU, CAN out, the logs' rows; the logs'
+    once-a-second flush runs after it, in the slot's idle time: ``log_flush_us``) and ``period_deviation_us``
     (|period - cycle_s|), all {p50, p99, max} in µs (``hil.core.cycle_telemetry``).
 
     Both logs reach the disk at least once a second, so a killed TCU keeps all but its last second; a bus
@@ -47,8 +49,9 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
     check_log_formats(log_formats)
     os.makedirs(out_dir, exist_ok=True)
     frame_clock = FrameClock(wall_clock=True)  # frames carry the wall-clock time they are sent at
-    can_log = recorder.CanLog(recorder.can_log_paths(out_dir, log_formats))
-    sink = CsvSignalSink(os.path.join(out_dir, SIGNALS_FILE))  # flushed at least once a second
+    # both logs reach the disk at least once a second, flushed after a cycle's work (not in its compute time)
+    can_log = recorder.CanLog(recorder.can_log_paths(out_dir, log_formats), defer_flushes=True)
+    sink = CsvSignalSink(os.path.join(out_dir, SIGNALS_FILE), defer_flushes=True)
     bus = with_faults(recorder.LoggedBus(open_bus(bus_cfg), can_log), scenario, codec, frame_clock)
     try:
         node = build_tcu_node(cfg, scenario, bus, codec, sink, stamp=frame_clock,
@@ -60,6 +63,7 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
     period = cfg.tcu.cycle_s
     scheduler = PeriodicScheduler(period, clock)
     telemetry = CycleTelemetry(period)  # compute time per cycle (TET) and |period deviation|
+    log_flush = DurationHistogramUs()  # the logs' flushes after the cycles that made one due (µs)
     n_cycles = int(round(duration_s / period))
     t0 = None
     t0_wall_s = None  # the wall-clock time of cycle 0 (tcu.started): where the frames' t = 0 s is
@@ -74,7 +78,10 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
                 t0_wall_s = time.time()
                 recorder.write_json(os.path.join(out_dir, TCU_STARTED_FILE), {"wall_clock_s": t0_wall_s})
             node.cycle(timing.due_s - t0, late=timing.missed_before > 0)
-            telemetry.worked(timing.start_s, clock.now())
+            worked_s = clock.now()
+            telemetry.worked(timing.start_s, worked_s)
+            if can_log.flush_if_due() | sink.flush_if_due():  # both, in the slot's idle time
+                log_flush.add((clock.now() - worked_s) * 1e6)
     except (can.CanError, OSError) as exc:  # the bus went away: keep what was recorded, then report
         failure = f"bus failed after {node.k} cycles: {exc}"
     finally:
@@ -95,7 +102,8 @@ def run_tcu_realtime(cfg: TcuSideConfig, scenario, bus_cfg: BusConfig, duration_
                               "ignored_by_reason": dict(stats.ignored_by_reason)},
                   "timing": {"period_us": period_statistics_us(scheduler.period_histogram),
                              "deadline_misses": scheduler.deadline_misses, "clock": "monotonic",
-                             "compute_us": telemetry.compute_us(), "period_deviation_us": telemetry.period_deviation_us()},
+                             "compute_us": telemetry.compute_us(), "period_deviation_us": telemetry.period_deviation_us(),
+                             "log_flush_us": log_flush.statistics()},
                   # the figures of what signals.csv holds (hil run's summary.json recomputes the same from it)
                   "errors": error_summary(recorder.read_signals_csv(sink.path)),
                   "can_log": can_log.order_statistics(),  # frames the log put back in time order (recorder.CanLog)
