@@ -455,6 +455,12 @@ def load_actuator_model(path: str | Path) -> IdentifiedActuator:
     other unreadable file, invalid YAML or a missing / malformed key raises ``ValueError("<path>: ...")``
     naming the file and the key.
     """
+    return actuator_from_dict(read_model_file(path), source=str(Path(path)))
+
+
+def read_model_file(path: str | Path):
+    """The parsed YAML of model file ``path`` (errors as ``load_actuator_model``'s): read once, it gives both the
+    model (``actuator_from_dict``) and its oil-temperature schedule (``oil_temperature_schedule``)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -467,4 +473,4 @@ def load_actuator_model(path: str | Path) -> IdentifiedActuator:
     except yaml.YAMLError as exc:
         first = str(exc).splitlines()[0] if str(exc) else "syntax error"
         raise ValueError(f"{p}: not valid YAML: {first}") from exc
-    return actuator_from_dict(data, source=str(p))
+    return data

@@ -12,7 +12,13 @@ from hil.core.config_loader import ConfigError
 from hil.core.observer_setup import EstimatorDesigns, build_monitor, build_observers, read_estimator_designs
 from hil.core.scenario import Scenario
 from hil.core.tcu_config import TcuSideConfig
-from tcu_emulator.actuator_model import IdentifiedActuator, Predictor, load_actuator_model
+from tcu_emulator.actuator_model import (
+    IdentifiedActuator,
+    Predictor,
+    actuator_from_dict,
+    load_actuator_model,
+    read_model_file,
+)
 from tcu_emulator.controller import PressureLoop, SlipController
 from tcu_emulator.drivetrain_model import DrivetrainModel
 from tcu_emulator.node import TcuNode, frames_carry_node_time
@@ -21,6 +27,7 @@ from tcu_emulator.oil_temperature_schedule import (
     OilTemperatureSchedule,
     ScheduledPredictor,
     load_oil_temperature_schedule,
+    schedule_from_dict,
 )
 from tcu_emulator.shift_schedule import ShiftSchedule
 from tcu_emulator.signal_columns import KALMAN
@@ -32,6 +39,19 @@ def load_tcu_actuator_model(cfg: TcuSideConfig) -> IdentifiedActuator:
     except FileNotFoundError:
         raise ConfigError(f"{cfg.actuator_model_file}: actuator model file not found "
                           "(run 'hil identify --out DIR' and point actuator_model_file at DIR/model.yaml)") from None
+
+
+def load_tcu_model_and_schedule(cfg: TcuSideConfig) -> tuple[IdentifiedActuator, OilTemperatureSchedule | None]:
+    """The TCU's actuator model and its oil-temperature schedule (None without one), the file read once."""
+    path = cfg.actuator_model_file
+    try:
+        data = read_model_file(path)
+        return actuator_from_dict(data, source=str(path)), schedule_from_dict(data, source=str(path))
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: actuator model file not found "
+                          "(run 'hil identify --out DIR' and point actuator_model_file at DIR/model.yaml)") from None
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def load_tcu_oil_temperature_schedule(cfg: TcuSideConfig) -> OilTemperatureSchedule | None:
@@ -69,8 +89,7 @@ def build_tcu_node(cfg: TcuSideConfig, scenario: Scenario, bus, codec, signal_si
     ``oil_temperature_schedule`` (or ``schedule``, beside a given ``model``) makes the predictor a scheduled one,
     with the file's top-level model as the fixed reference predictor beside it (``pressure_ref_bar``)."""
     if model is None and duty_schedule is None:
-        model = load_tcu_actuator_model(cfg)
-        schedule = load_tcu_oil_temperature_schedule(cfg)
+        model, schedule = load_tcu_model_and_schedule(cfg)
     drivetrain = DrivetrainModel(cfg.calibration)
     if model is not None and abs(model.sample_time_s - cfg.tcu.cycle_s) > 1e-9:
         raise ConfigError(f"{cfg.actuator_model_file}: sample_time_s {model.sample_time_s} s differs from the "

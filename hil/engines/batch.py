@@ -82,8 +82,7 @@ class BatchEngine:
     def _model(self, cfg: BenchConfig) -> tuple[IdentifiedActuator, OilTemperatureSchedule | None]:
         path = cfg.actuator_model_file
         if path not in self._models:
-            self._models[path] = (tcu_assembly.load_tcu_actuator_model(cfg),
-                                  tcu_assembly.load_tcu_oil_temperature_schedule(cfg))
+            self._models[path] = tcu_assembly.load_tcu_model_and_schedule(cfg)
         return self._models[path]
 
     def _design(self, cfg, model: IdentifiedActuator | None) -> EstimatorDesigns:
