@@ -38,7 +38,9 @@ class DriveCycleDriver:
         self.brake_nm = 0.0
 
     def target_kph(self, t_s: float) -> float:
-        """The trace's speed (km/h) at ``t_s`` (s)."""
+        """The trace's speed (km/h) at ``t_s`` (s). The rule of ``hil.core.scenario.Profile``, written again
+        here on purpose: the plant imports nothing of ``hil``, and the ``hil tcu`` process, which reads
+        scenarios, must not import ``plant_sim``."""
         t, v = self.t, self.v
         if t_s <= t[0]:
             return v[0]

@@ -14,18 +14,17 @@ from hil.core.config_loader import ConfigError
 from hil.core.tcu_config import load_tcu_config
 from tcc_can.codec import Codec
 
+FLAGS = {"target_slip_rpm": "--target-slip", "throttle_pct": "--throttle", "grade_pct": "--grade", "gear": "--gear",
+         "release": "--release"}  # the request's keys as this command's flags
+
 
 def cmd_control(args) -> int:
     values = {"target_slip_rpm": args.target_slip, "throttle_pct": args.throttle, "grade_pct": args.grade,
               "gear": args.gear, "release": args.release}
     try:
-        request = checked_request(values, "hil control")
-    except ConfigError as exc:  # the flags' names, not the scenario keys', in the message
-        message = str(exc)
-        for key, flag in (("target_slip_rpm", "--target-slip"), ("throttle_pct", "--throttle"),
-                          ("grade_pct", "--grade"), ("gear", "--gear"), ("release", "--release")):
-            message = message.replace(f"hil control.{key}", flag)
-        raise UsageError(message.replace("hil control: ", "")) from None
+        request = checked_request(values, "hil control", names=FLAGS)  # errors name the flags
+    except ConfigError as exc:
+        raise UsageError(str(exc)) from None
     bus_cfg = bus_config_from_args(args, load_tcu_config(args.config).bus)
     if bus_cfg.interface == "virtual":
         raise UsageError("python-can 'virtual' is in-process only: name the running bench's bus "

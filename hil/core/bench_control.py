@@ -23,26 +23,32 @@ LIMITS = {"target_slip_rpm": (-500.0, 3000.0), "throttle_pct": (0.0, 100.0), "gr
 CONTROL_KEYS = ("at_s", *OVERRIDE_BITS, "release")
 
 
-def checked_request(values: dict, where: str) -> ControlRequest:
-    """A ``ControlRequest`` from a mapping of override values (``ConfigError`` naming ``where.key``)."""
+def checked_request(values: dict, where: str, names: dict[str, str] | None = None) -> ControlRequest:
+    """A ``ControlRequest`` from a mapping of override values (``ConfigError`` naming ``where.key``, or the
+    key's name in ``names`` where given: a command's flags)."""
+    def label(key: str) -> str:
+        return names[key] if names else f"{where}.{key}"
+
     fields: dict = {}
     for name, (lo, hi) in LIMITS.items():
         value = values.get(name)
         if value is None:
             continue
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
-            raise ConfigError(f"{where}.{name}: expected a number in [{lo:g}, {hi:g}], got {value!r}")
+            raise ConfigError(f"{label(name)}: expected a number in [{lo:g}, {hi:g}], got {value!r}")
         if name == "gear" and int(value) != value:
-            raise ConfigError(f"{where}.gear: expected a gear 1..4, got {value!r}")
+            raise ConfigError(f"{label('gear')}: expected a gear 1..4, got {value!r}")
         fields[name] = int(value) if name == "gear" else float(value)
     release = values.get("release", False)
     if not isinstance(release, bool):
-        raise ConfigError(f"{where}.release: expected true or false, got {release!r}")
+        raise ConfigError(f"{label('release')}: expected true or false, got {release!r}")
     if release and fields:
-        raise ConfigError(f"{where}.release: give either release or override values, not both")
+        raise ConfigError(f"{label('release')}: give either release or override values, not both")
     request = ControlRequest(**fields, release=release)
     if request.is_empty:
-        raise ConfigError(f"{where}: nothing to do (give {', '.join(OVERRIDE_BITS)} or release: true)")
+        choices = [label(k) for k in OVERRIDE_BITS] if names else list(OVERRIDE_BITS)
+        release_name = label("release") if names else "release: true"
+        raise ConfigError(f"{where}: nothing to do (give {', '.join(choices)} or {release_name})")
     return request
 
 
