@@ -36,6 +36,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from tcu_emulator.predictor_bank import ModelPoint, PredictorBank
+
 __all__ = [
     "CONVENTIONS",
     "IdentifiedActuator",
@@ -213,42 +215,21 @@ class Predictor:
     this cycle (with ``b0 = 0`` it depends on past duties only). The duty passes the model's play
     operator first (if it has one); ``input_v`` is the linear part's input of the last step (%), which
     the TCU's observers take so that every estimator sees the same played input. Transposed direct form
-    II over plain floats: the state list is updated in place, nothing is allocated per step beyond Python floats.
-    Identical, sample for sample, to ``scipy.signal.lfilter(b, a, v)``.
+    II, a bank of one model (``predictor_bank.PredictorBank``, its arithmetic a numba kernel: nothing is
+    allocated per step). Identical, sample for sample, to ``scipy.signal.lfilter(b, a, v)``.
     """
 
-    __slots__ = ("_model", "_which", "_b", "_a", "_n", "_s", "dt_s", "_u_off", "_poly", "_lo", "_hi",
-                 "_play", "input_v")
+    __slots__ = ("_bank", "dt_s")
 
     def __init__(self, model: IdentifiedActuator, which: str = "hammerstein") -> None:
-        b, a = model.discrete(which)
-        n = max(len(a), len(b)) - 1
-        a0 = float(a[0])
-        self._a = [float(x) / a0 for x in a] + [0.0] * (n + 1 - len(a))
-        self._b = [float(x) / a0 for x in b] + [0.0] * (n + 1 - len(b))
-        self._n = n
-        self._s = [0.0] * n
-        self._model = model
-        self._which = which
+        self._bank = PredictorBank([model_point(model, which)])
         self.dt_s = model.sample_time_s
-        self._u_off = model.u_offset_pct
-        self._poly = tuple(model.hammerstein_poly) if which == "hammerstein" else (1.0,)
-        self._lo, self._hi = (
-            model.hammerstein_duty_range_pct if which == "hammerstein" else (-math.inf, math.inf)
-        )
-        self._play = DutyPlay(model.play_halfwidth_pct(which))
-        self.input_v = 0.0
         self.reset()
 
-    def _v(self, duty_pct: float) -> float:
-        u = duty_pct
-        lo = self._lo
-        hi = self._hi
-        uc = lo if u < lo else (hi if u > hi else u)
-        acc = 0.0
-        for c in self._poly:
-            acc = acc * uc + c
-        return acc * (u - self._u_off)
+    @property
+    def input_v(self) -> float:
+        """The linear part's input of the last ``step`` or ``reset`` (%)."""
+        return self._bank.input_v
 
     def reset(self, pressure_bar: float | None = 0.0, duty_pct: float = 60.0) -> None:
         """Set the state as if ``duty_pct`` had been applied forever and the output were ``pressure_bar``.
@@ -259,36 +240,19 @@ class Predictor:
         the model's dynamics. ``pressure_bar=None`` uses the model's static pressure. The play operator
         starts at ``duty_pct`` (the centre of its band).
         """
-        self._play.reset(duty_pct)
-        v = self._v(duty_pct)
-        self.input_v = v
-        if pressure_bar is None:
-            pressure_bar = sum(self._b) / sum(self._a) * v
-        y = float(pressure_bar)
-        a = self._a
-        b = self._b
-        s = self._s
-        n = self._n
-        acc = 0.0
-        for i in range(n, 0, -1):
-            acc += b[i] * v - a[i] * y
-            s[i - 1] = acc
+        self._bank.reset(pressure_bar, duty_pct)
 
     def step(self, duty_pct: float) -> float:
         """Advance one sample with this cycle's duty in %; returns the predicted pressure in bar."""
-        x = self._v(self._play.step(duty_pct))
-        self.input_v = x
-        s = self._s
-        a = self._a
-        b = self._b
-        n = self._n
-        if n == 0:
-            return b[0] * x
-        y = b[0] * x + s[0]
-        for i in range(1, n):
-            s[i - 1] = s[i] + b[i] * x - a[i] * y
-        s[n - 1] = b[n] * x - a[n] * y
-        return y
+        return self._bank.step(duty_pct)
+
+
+def model_point(model: IdentifiedActuator, which: str = "hammerstein") -> ModelPoint:
+    """Model ``which`` of ``model`` as a predictor bank runs it (its polynomials, gain, clip range and play)."""
+    b, a = model.discrete(which)
+    poly = tuple(model.hammerstein_poly) if which == "hammerstein" else (1.0,)
+    lo, hi = model.hammerstein_duty_range_pct if which == "hammerstein" else (-math.inf, math.inf)
+    return ModelPoint(a, b, poly, lo, hi, model.u_offset_pct, model.play_halfwidth_pct(which))
 
 
 # ---------------------------------------------------------------------------------------------------

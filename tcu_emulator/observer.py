@@ -44,6 +44,8 @@ import math
 
 import numpy as np
 
+from tcu_emulator.kernels.observer_step import F_PREV, HAVE_F, INNOVATION, STATE_SIZE, V_PREV, X1, X2, X3, \
+    Y_PREV, robust_observer_step
 from tcu_emulator.linalg import expm
 from tcu_emulator.observer_records import ObserverDesign
 
@@ -137,20 +139,19 @@ class RobustObserver:
             )
         self.phi, self.gamma0, self.gamma1, self.deadzone_vector = phi, g0, g1, g
 
-        self._const = (
-            *(float(v) for v in phi.ravel()),
-            *(float(v) for v in g0[:, 0]),  # v
-            *(float(v) for v in g0[:, 1]),  # f
-            *(float(v) for v in g0[:, 2]),  # y
-            *(float(v) for v in g1[:, 1]),  # f slope
-            *(float(v) for v in g1[:, 2]),  # y slope
-            *(float(v) for v in g),
+        self._const = np.array((
+            *phi.ravel(),
+            *g0[:, 0],  # v
+            *g0[:, 1],  # f
+            *g0[:, 2],  # y
+            *g1[:, 1],  # f slope
+            *g1[:, 2],  # y slope
+            *g,
             c,
             1.0 / (1.0 - c),
             float(self.eps_radps),
-        )
-        self._range = range(n_sub)
-        self._inv_n = 1.0 / n_sub
+        ), dtype=float)
+        self._state = np.zeros(STATE_SIZE)  # tcu_emulator.kernels.observer_step's layout
         self._linear = hold == "linear"
         self._switching = eta > 0.0
         self._d = float(design.actuator.d)
@@ -169,94 +170,40 @@ class RobustObserver:
         act = self.design.actuator
         gain = act.b2 / act.a2 + act.d if act.a2 != 0.0 else 0.0
         v_ss = pressure_bar / gain if gain != 0.0 else 0.0
-        self._x1 = float(slip_radps)
-        self._x2 = float(pressure_bar - act.d * v_ss)
-        self._x3 = float(act.a1 * self._x2 - act.b1 * v_ss) if x3 is None else float(x3)
-        self._v_prev = float(v_ss if v is None else v)
-        self._y_prev = float(slip_radps)
-        self._f_prev = 0.0
-        self._have_f = False
+        x2 = float(pressure_bar - act.d * v_ss)
+        st = self._state
+        st[X1] = float(slip_radps)
+        st[X2] = x2
+        st[X3] = float(act.a1 * x2 - act.b1 * v_ss) if x3 is None else float(x3)
+        st[V_PREV] = float(v_ss if v is None else v)
+        st[Y_PREV] = float(slip_radps)
+        st[F_PREV] = 0.0
+        st[HAVE_F] = 0.0
+        st[INNOVATION] = 0.0
         self.pressure_bar = float(pressure_bar)
-        self.innovation_radps = 0.0
 
     def adopt_state(self, other: RobustObserver) -> None:
         """Continue from ``other``'s estimate (same actuator model, e.g. the design of another gear)."""
-        self._x1, self._x2, self._x3 = other._x1, other._x2, other._x3
-        self._v_prev, self._y_prev, self._f_prev, self._have_f = other._v_prev, other._y_prev, other._f_prev, \
-            other._have_f
+        self._state[:] = other._state
         self.pressure_bar = other.pressure_bar
-        self.innovation_radps = other.innovation_radps
+
+    @property
+    def innovation_radps(self) -> float:
+        """y - x1 after the last step (rad/s)."""
+        return float(self._state[INNOVATION])
 
     @property
     def state(self) -> tuple[float, float, float]:
         """(x1 [rad/s], x2 [bar], x3 [bar/s])."""
-        return (self._x1, self._x2, self._x3)
+        st = self._state
+        return (float(st[X1]), float(st[X2]), float(st[X3]))
 
     def step(self, slip_radps: float, v: float, f_radps2: float) -> float:
         """Advance over the period that just ended (input: the previous ``v``); return x2 + d v [bar].
 
         slip_radps: y sampled now; v: the input commanded now [duty-%]; f_radps2: f sampled now.
         """
-        (
-            m11, m12, m13, m21, m22, m23, m31, m32, m33,
-            gv1, gv2, gv3, gf1, gf2, gf3, gy1, gy2, gy3,
-            hf1, hf2, hf3, hy1, hy2, hy3, g1, g2, g3,
-            c, inv1mc, eps,
-        ) = self._const  # fmt: skip
-        y1 = slip_radps
-        f1 = f_radps2
-        if self._linear:
-            y0 = self._y_prev
-            f0 = self._f_prev if self._have_f else f1
-        else:
-            y0 = y1
-            f0 = f1
-        inv_n = self._inv_n
-        dy = (y1 - y0) * inv_n
-        df = (f1 - f0) * inv_n
-        vh = self._v_prev  # the command the actuator saw during the period that just ended
-        # input contribution of substep 0 and its increment per substep (v held, y and f linear)
-        u1 = gv1 * vh + gf1 * f0 + gy1 * y0 + hf1 * df + hy1 * dy
-        u2 = gv2 * vh + gf2 * f0 + gy2 * y0 + hf2 * df + hy2 * dy
-        u3 = gv3 * vh + gf3 * f0 + gy3 * y0 + hf3 * df + hy3 * dy
-        du1 = gf1 * df + gy1 * dy
-        du2 = gf2 * df + gy2 * dy
-        du3 = gf3 * df + gy3 * dy
-        x1 = self._x1
-        x2 = self._x2
-        x3 = self._x3
-        if self._switching:
-            yj = y0
-            for _ in self._range:
-                ej = yj - x1
-                dzj = ej - eps if ej > eps else (ej + eps if ej < -eps else 0.0)
-                n1 = m11 * x1 + m12 * x2 + m13 * x3 + u1
-                n2 = m21 * x1 + m22 * x2 + m23 * x3 + u2
-                n3 = m31 * x1 + m32 * x2 + m33 * x3 + u3
-                yj += dy
-                e0 = yj - n1 + c * dzj
-                dze = (e0 - eps if e0 > eps else (e0 + eps if e0 < -eps else 0.0)) * inv1mc
-                corr = 0.5 * (dzj + dze)
-                x1 = n1 - g1 * corr
-                x2 = n2 - g2 * corr
-                x3 = n3 - g3 * corr
-                u1 += du1
-                u2 += du2
-                u3 += du3
-        else:
-            n1 = m11 * x1 + m12 * x2 + m13 * x3 + u1
-            n2 = m21 * x1 + m22 * x2 + m23 * x3 + u2
-            x3 = m31 * x1 + m32 * x2 + m33 * x3 + u3
-            x1 = n1
-            x2 = n2
-        self._x1 = x1
-        self._x2 = x2
-        self._x3 = x3
-        self._y_prev = y1
-        self._f_prev = f1
-        self._have_f = True
-        self._v_prev = v
-        self.innovation_radps = y1 - x1
-        p = x2 + self._d * v
+        p = robust_observer_step(self._const, self._state, self.substeps, self._linear, self._switching, self._d,
+                                 slip_radps, v, f_radps2)
         self.pressure_bar = p
         return p

@@ -30,7 +30,8 @@ from typing import Any
 
 import yaml
 
-from tcu_emulator.actuator_model import IdentifiedActuator, Predictor, actuator_from_dict
+from tcu_emulator.actuator_model import IdentifiedActuator, actuator_from_dict, model_point
+from tcu_emulator.predictor_bank import PredictorBank
 
 SCHEDULE_KEY = "oil_temperature_schedule"
 # the plant's default oil temperature, at which a model file without a schedule was identified (degC)
@@ -116,16 +117,20 @@ class ScheduledPredictor:
                  which: str = "hammerstein") -> None:
         self.schedule = schedule
         self.which = which
-        self._points = [Predictor(m, which) for m in schedule.models]
         reference_gain = _static_gain(reference, which)
         if reference_gain == 0.0:
             raise ValueError("the reference model's static gain is 0: the observers' input cannot be scaled")
-        self._gain_ratio = [_static_gain(m, which) / reference_gain for m in schedule.models]
+        self._bank = PredictorBank([model_point(m, which) for m in schedule.models],
+                                   [_static_gain(m, which) / reference_gain for m in schedule.models])
         self.dt_s = reference.sample_time_s
-        self.input_v = 0.0
         self.oil_temp_degC = math.nan
         self._i, self._w = 0, 0.0
         self.set_oil_temp_degC(schedule.reference_oil_temp_degC)
+
+    @property
+    def input_v(self) -> float:
+        """The reference model's input (%) giving the scheduled static pressure, of the last step or reset."""
+        return self._bank.input_v
 
     def set_oil_temp_degC(self, oil_temp_degC: float) -> bool:
         """Schedule by ``oil_temp_degC`` (degC) from now on; True if that changed the weights."""
@@ -135,11 +140,8 @@ class ScheduledPredictor:
         weights = self.schedule.weights(oil_temp_degC)
         changed = weights != (self._i, self._w)
         self._i, self._w = weights
+        self._bank.set_weights(*weights)
         return changed
-
-    def _blend(self, values) -> float:
-        i, w = self._i, self._w
-        return values[i] if w == 0.0 else (1.0 - w) * values[i] + w * values[i + 1]
 
     def static_pressure_bar(self, duty_pct: float) -> float:
         """The scheduled model's steady-state pressure (bar) for a constant duty (%), at the current temperature."""
@@ -150,12 +152,8 @@ class ScheduledPredictor:
 
     def reset(self, pressure_bar: float | None = 0.0, duty_pct: float = 60.0) -> None:
         """Every point's predictor as ``Predictor.reset`` (``None``: each in its own steady state at the duty)."""
-        for point in self._points:
-            point.reset(pressure_bar, duty_pct)
-        self.input_v = self._blend([p.input_v * g for p, g in zip(self._points, self._gain_ratio)])
+        self._bank.reset(pressure_bar, duty_pct)
 
     def step(self, duty_pct: float) -> float:
         """Advance every point one sample with this cycle's duty (%); the blended prediction (bar)."""
-        outputs = [p.step(duty_pct) for p in self._points]
-        self.input_v = self._blend([p.input_v * g for p, g in zip(self._points, self._gain_ratio)])
-        return self._blend(outputs)
+        return self._bank.step(duty_pct)

@@ -108,9 +108,10 @@ def test_summary_study_and_report_give_the_same_estimator_figures(initial_error_
     assert pe["predictor"]["rms"] == pe["estimators"]["pred"]["rms_bar"]
 
 
-def test_hil_tcu_process_imports_neither_scipy_nor_the_plant(tmp_path):
+def test_hil_tcu_process_imports_neither_scipy_nor_the_plant(tmp_path, scipy_modules_numba_loads):
     """The TCU process (CLI parser + node built from a design file) keeps scipy and the design package out of
-    its 100 Hz loop."""
+    its 100 Hz loop: no plant_sim, no tcu_design, and of scipy only the modules numba's BLAS probe loads (the
+    TCU's kernels are numba's; no scipy code runs)."""
     assert main(["design-observer", "--out", str(tmp_path)]) == 0
     # the real process: 'hil tcu' on a virtual bus for 0.05 s (5 slots of 10 ms); its module set printed at exit
     code = f"""
@@ -125,7 +126,8 @@ sys.exit(main(["tcu", "-i", "virtual", "-c", "import-check", "--duration", "0.05
     # real time: each slot ran a cycle (2 frames) or is a counted deadline miss on a loaded machine
     tcu = json.loads((tmp_path / "run" / "tcu.json").read_text())
     assert tcu["cycles"] + tcu["timing"]["deadline_misses"] == 5 and tcu["tx"] == 2 * tcu["cycles"] > 0
-    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout  # neither scipy, plant_sim nor tcu_design loaded
+    loaded = set(eval(out.stdout.strip().splitlines()[-1]))  # a printed list of str
+    assert loaded <= scipy_modules_numba_loads, sorted(loaded - scipy_modules_numba_loads)
 
 
 def test_hil_tcu_without_a_design_file_stops_in_one_line_naming_design_observer(tmp_path, capsys):

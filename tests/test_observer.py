@@ -532,7 +532,9 @@ def test_step_does_not_allocate(design):
     assert after - before <= 256 and peak - before <= 1024
 
 
-def test_runtime_imports_no_scipy_and_no_plant_sim(design, tmp_path):
+def test_runtime_imports_no_scipy_and_no_plant_sim(design, tmp_path, scipy_modules_numba_loads):
+    """The observer's runtime imports no plant_sim and, of scipy, only what numba's BLAS probe loads (its kernels
+    are numba's): no scipy code runs in the 100 Hz task."""
     path = tmp_path / "observer.yaml"
     path.write_text(yaml.safe_dump(design.to_dict()))
     code = (
@@ -541,15 +543,16 @@ def test_runtime_imports_no_scipy_and_no_plant_sim(design, tmp_path):
         "from tcu_emulator.observer_records import ObserverDesign\n"
         f"d = ObserverDesign.from_dict(yaml.safe_load(open({str(path)!r})))\n"
         "o = RobustObserver(d); o.reset(10.0, 2.0); p = o.step(10.0, 20.0, 300.0)\n"
-        "bad = [m for m in sys.modules if m.split('.')[0] in ('scipy', 'plant_sim')]\n"
-        "assert not bad, bad\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('scipy', 'plant_sim')))\n"
         "print(repr(p))\n"
     )
     root = Path(__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": str(root)}
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
     assert res.returncode == 0, res.stderr
-    assert math.isfinite(float(res.stdout))
+    loaded, p = res.stdout.strip().splitlines()
+    assert set(eval(loaded)) <= scipy_modules_numba_loads, loaded  # a printed list of str; no plant_sim in it
+    assert math.isfinite(float(p))
 
 
 def test_verify_design_accepts_the_design(design):
