@@ -15,6 +15,7 @@ import signal
 import sys
 import threading
 
+import hil.core.python_can  # noqa: F401  # first: python-can with its MF4 support (asammdf) loaded on first use
 from hil.commands.common import EXIT_BAD_INPUT, EXIT_CHECKS_FAILED, Parser, UsageError
 from hil.core.config_loader import ConfigError
 from hil.core.extras import MissingExtraError
