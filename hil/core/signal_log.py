@@ -20,10 +20,64 @@ FLUSH_EVERY_S = 1.0  # the CSV reaches the disk at least once a second of node t
 TIME_TOLERANCE_S = 1e-6  # node times are sums of periods
 
 
+CSV_LINE_END = "\r\n"  # csv.writer's default (the excel dialect), the file opened with newline=""
+
+
 def csv_fields(row: tuple) -> list:
     """One row as ``signals.csv`` writes it: floats with 6 significant digits, NaN empty, integers as they are."""
     return ["" if isinstance(v, float) and math.isnan(v) else (f"{v:.6g}" if isinstance(v, float) else v)
             for v in row]
+
+
+def _prints_digits_only(value_type: type) -> bool:
+    """Whether ``str()`` of every value of ``value_type`` is an integer's digits (or ``True``/``False``): int,
+    bool, and IntEnum-like types whose ``__str__`` is the int's (Python >= 3.11's IntEnum)."""
+    if value_type is bool:
+        return True
+    if not issubclass(value_type, int):
+        return False
+    return value_type.__str__ is int.__repr__ or (value_type.__str__ is object.__str__
+                                                  and value_type.__repr__ is int.__repr__)
+
+
+class CsvRowFormat:
+    """``line(row)``: the line ``csv.writer`` writes for ``csv_fields(row)``, made by one ``%`` format per row.
+
+    The template is built once per row *shape* (the tuple of the values' types): ``%.6g`` for a float (the
+    f-string's formatting exactly), ``%s`` for an integer, and each NaN, printed ``nan`` by ``%.6g``, made an
+    empty field by removing ``nan`` from the line (no integer field can print it). A row of any other value
+    (a string, None...) or of one field (``csv.writer`` quotes a lone empty field) has no template:
+    ``line`` returns None and the caller writes the row through ``csv.writer``.
+    """
+
+    def __init__(self) -> None:
+        self._templates: dict[tuple[type, ...], str | None] = {}
+
+    def line(self, row: tuple) -> str | None:
+        if type(row) is not tuple:  # % takes its values from a tuple only
+            row = tuple(row)
+        shape = tuple(map(type, row))
+        try:
+            template = self._templates[shape]
+        except KeyError:
+            template = self._templates[shape] = self._template(shape)
+        if template is None:
+            return None
+        return (template % row).replace("nan", "")
+
+    @staticmethod
+    def _template(shape: tuple[type, ...]) -> str | None:
+        if len(shape) < 2:
+            return None
+        fields = []
+        for value_type in shape:
+            if issubclass(value_type, float):
+                fields.append("%.6g")
+            elif _prints_digits_only(value_type):
+                fields.append("%s")
+            else:
+                return None
+        return ",".join(fields) + CSV_LINE_END
 
 
 class CsvSignalSink:
@@ -40,6 +94,8 @@ class CsvSignalSink:
         self.rows_written = 0
         self._fh: TextIO | None = None
         self._writerow: Callable[[Iterable[Any]], Any] = self._not_started
+        self._write: Callable[[str], Any] = self._not_started
+        self._row_format = CsvRowFormat()  # the rows' lines, as csv.writer would write them
         self._flush: Callable[[], None] = self._not_started
         self._next_flush_s = -math.inf
 
@@ -55,10 +111,15 @@ class CsvSignalSink:
         writer = csv.writer(fh)
         writer.writerow(columns)
         self._writerow = writer.writerow
+        self._write = fh.write
         self._flush = fh.flush
 
     def append(self, row: tuple) -> None:
-        self._writerow(csv_fields(row))
+        line = self._row_format.line(row)
+        if line is None:
+            self._writerow(csv_fields(row))
+        else:
+            self._write(line)
         self.rows_written += 1
         t_s = row[0]
         if t_s >= self._next_flush_s:
