@@ -12,6 +12,12 @@ Why not a YAML 1.2 library (ruamel.yaml): one more dependency in every node proc
 difference that bites in a configuration (numbers); PyYAML is already everywhere python-can and cantools
 are; and the bench's error messages are built on PyYAML's marks. The subclass changes two resolvers, one
 constructor and the mapping check; PyYAML's own loader is left as it is for every other caller.
+
+Speed: the same rules run on libyaml's parser where PyYAML was built with it (``BenchYamlCLoader``, on
+``yaml.CSafeLoader``: the resolvers and constructors above are Python either way, libyaml only scans and
+parses), ~8x faster (the default config 9.8 -> 1.1 ms). Where it fails in any way, ``load`` reads the input
+again with ``BenchYamlLoader`` and that answer stands, so every error (message, marks, snippet) is PyYAML's
+own as before; a stream that cannot be read twice is read by ``BenchYamlLoader`` alone.
 """
 from __future__ import annotations
 
@@ -36,8 +42,9 @@ class DuplicateKeyError(yaml.constructor.ConstructorError):
     """A mapping names the same key twice; ``problem_mark`` is the second occurrence."""
 
 
-class BenchYamlLoader(yaml.SafeLoader):
-    """PyYAML's ``SafeLoader`` with YAML 1.2 core-schema numbers and duplicate keys refused."""
+class BenchRules(yaml.constructor.SafeConstructor):
+    """The bench's construction rules over PyYAML's safe constructor: duplicate keys refused, YAML 1.2 ints
+    (with its number resolvers, ``_use_yaml12_numbers``, the rules of both loaders below)."""
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -75,9 +82,27 @@ def _use_yaml12_numbers(cls) -> None:
     cls.add_constructor(INT_TAG, cls.construct_yaml12_int)
 
 
+class BenchYamlLoader(BenchRules, yaml.SafeLoader):
+    """PyYAML's ``SafeLoader`` with YAML 1.2 core-schema numbers and duplicate keys refused."""
+
+
+# libyaml's parser under the same rules; None where PyYAML was built without libyaml
+BenchYamlCLoader = type("BenchYamlCLoader", (BenchRules, yaml.CSafeLoader), {}) if yaml.__with_libyaml__ else None
+
 _use_yaml12_numbers(BenchYamlLoader)
+if BenchYamlCLoader is not None:
+    _use_yaml12_numbers(BenchYamlCLoader)
 
 
 def load(stream):
-    """The document in ``stream`` (text or a file), read with ``BenchYamlLoader``."""
-    return yaml.load(stream, Loader=BenchYamlLoader)  # noqa: S506  # a SafeLoader subclass
+    """The document in ``stream`` (text or a file) by the rules of ``BenchYamlLoader``: parsed by libyaml where
+    it can be, else (and on any failure, read again from where it started) by ``BenchYamlLoader`` itself."""
+    start = stream.tell() if hasattr(stream, "read") and getattr(stream, "seekable", lambda: False)() else None
+    if BenchYamlCLoader is None or (hasattr(stream, "read") and start is None):
+        return yaml.load(stream, Loader=BenchYamlLoader)  # noqa: S506  # a SafeLoader subclass
+    try:
+        return yaml.load(stream, Loader=BenchYamlCLoader)  # noqa: S506  # a CSafeLoader subclass
+    except Exception:  # PyYAML's own loader decides, and raises its own error (the C one's marks have no snippet)
+        if start is not None:
+            stream.seek(start)
+        return yaml.load(stream, Loader=BenchYamlLoader)  # noqa: S506
