@@ -5,7 +5,7 @@ and the clutch gain as an unknown ratio ``theta = k_c / k_c,nom`` (mu / mu_nom):
 
     y' = f - alpha fade(P) y - theta beta max(P, 0) + W,      P = x2 + d v   (identified actuator)
 
-Two parts, both plain floats (no numpy in ``step``):
+Two parts (their period: the numba kernel ``tcu_emulator.kernels.adaptive_step``):
 
 * **A Kalman filter on the torque-equivalent pressure** ``pi = theta P`` (bar): the slip row is nominal in
   ``pi``, so the model (matrices and gain from ``tcu_design.adaptive_design``) never changes with theta; the
@@ -36,7 +36,10 @@ from dataclasses import asdict, dataclass
 from enum import IntEnum
 from typing import Any
 
-from tcu_emulator.drivetrain_model import damping_fade
+import numpy as np
+
+from tcu_emulator.kernels import adaptive_step as k
+from tcu_emulator.kernels.adaptive_step import adaptive_step
 
 __all__ = ["AdaptiveDesign", "AdaptiveEstimator", "AdaptiveStatus"]
 
@@ -108,19 +111,34 @@ class AdaptiveDesign:
 class AdaptiveEstimator:
     """``reset(slip_radps, pressure_bar)``, ``step(slip_radps, v, f_radps2) -> P bar`` (the estimator interface);
     ``status`` (:class:`AdaptiveStatus`), ``kappa`` (slip-to-model gain ratio), ``theta`` (the share of it taken
-    as clutch gain, mu / mu_nom) and ``excitation_bar`` (the gate's measure) after each step."""
+    as clutch gain, mu / mu_nom) and ``excitation_bar`` (the gate's measure) after each step. The period's
+    arithmetic is ``tcu_emulator.kernels.adaptive_step`` (numba, one source)."""
 
     def __init__(self, design: AdaptiveDesign):
         self.design = design
-        self._phi = design.phi
-        self._gv = design.gamma_v
-        self._gf = design.gamma_f
-        self._k = design.gain
-        self._rate = 1.0 - math.exp(-design.filter_rate_per_s * design.dt_s)
-        self._forget = 1.0 - design.dt_s / design.window_s
-        self._excitation_rate = design.dt_s / design.excitation_window_s
+        self._phi = np.array(design.phi, dtype=float)
+        self._gv = np.array(design.gamma_v, dtype=float)
+        self._gf = np.array(design.gamma_f, dtype=float)
+        self._k = np.array(design.gain, dtype=float)
+        params = np.zeros(k.PARAMS_SIZE)
+        params[k.P_D] = design.d
+        params[k.P_ALPHA] = design.alpha_per_s
+        params[k.P_BETA] = design.beta_radps2_per_bar
+        params[k.P_FADE_BAR] = design.damping_fade_bar
+        params[k.P_RATE] = 1.0 - math.exp(-design.filter_rate_per_s * design.dt_s)
+        params[k.P_FORGET] = 1.0 - design.dt_s / design.window_s
+        params[k.P_EXCITATION_RATE] = design.dt_s / design.excitation_window_s
         # the regression's filters (and the model, from a start that may be off) settle before it adapts
-        self._settle_steps = math.ceil(SETTLE_TIME_CONSTANTS / (design.filter_rate_per_s * design.dt_s))
+        params[k.P_SETTLE_STEPS] = math.ceil(SETTLE_TIME_CONSTANTS / (design.filter_rate_per_s * design.dt_s))
+        params[k.P_FILTER_RATE] = design.filter_rate_per_s
+        params[k.P_EXCITATION_MIN] = design.excitation_min_bar
+        params[k.P_SLIP_MIN] = design.slip_min_radps
+        params[k.P_KAPPA_LO], params[k.P_KAPPA_HI] = design.kappa_range
+        params[k.P_MU_SHARE] = design.mu_share
+        params[k.P_GAIN_ERROR_THRESHOLD] = design.gain_error_threshold
+        self._params = params
+        self._state = np.zeros(k.STATE_SIZE)
+        self.pressure_bar = 0.0
         self.reset(0.0, 0.0)
 
     def reset(self, slip_radps: float, pressure_bar: float = 0.0) -> None:
@@ -129,120 +147,50 @@ class AdaptiveEstimator:
         v_ss = pressure_bar / d.static_gain_bar_per_pct if d.static_gain_bar_per_pct != 0.0 else 0.0
         x2 = pressure_bar - d.d * v_ss
         x3 = d.x3_per_x2_per_s * x2 - d.x3_per_v * v_ss
-        self.x = [float(slip_radps), x2, x3, 0.0]  # the filter, in torque-equivalent pressure (theta = 1 here)
-        self._model = [x2, x3]  # the actuator model run open loop (P_m)
-        self._v = v_ss
-        self._f_eff: float | None = None
-        self.kappa = 1.0
-        self.theta = 1.0
-        self._theta_v = 1.0  # the theta the filter's actuator input was scaled with
-        self._rls = [1.0, 0.0]  # [kappa, bias / beta (bar)]
-        self._cov = [[1.0, 0.0], [0.0, 1.0]]
-        self._filtered: list[float] | None = None  # H[y], H[f - alpha fade y], H[max(P_m, 0)]
-        self._steps = 0
-        self._mean_bar = 0.0
-        self._var_bar2 = 0.0
-        self.excitation_bar = 0.0
-        self.adapted = False
-        self.status = AdaptiveStatus.INIT
-        self.pressure_bar = float(pressure_bar)
+        st = self._state
+        st[:] = 0.0
+        # the filter, in torque-equivalent pressure (theta = 1 here), and the actuator model run open loop (P_m)
+        st[k.S_Y], st[k.S_X2], st[k.S_X3], st[k.S_DELTA] = float(slip_radps), x2, x3, 0.0
+        st[k.S_M2], st[k.S_M3] = x2, x3
+        st[k.S_V] = v_ss
+        st[k.S_KAPPA] = st[k.S_THETA] = st[k.S_THETA_V] = 1.0
+        st[k.S_RLS0], st[k.S_RLS1] = 1.0, 0.0  # [kappa, bias / beta (bar)]
+        st[k.S_C00], st[k.S_C11] = 1.0, 1.0
+        st[k.S_STATUS] = AdaptiveStatus.INIT
+        st[k.S_PRESSURE] = self.pressure_bar = float(pressure_bar)
 
     def adopt_state(self, other: AdaptiveEstimator) -> None:
         """Continue from ``other`` (the design of another gear: the same actuator model)."""
-        self.x = list(other.x)
-        self._model = list(other._model)
-        self._v, self._f_eff = other._v, other._f_eff
-        self.kappa, self.theta, self._theta_v = other.kappa, other.theta, other._theta_v
-        self._rls = list(other._rls)
-        self._cov = [list(row) for row in other._cov]
-        self._filtered = None if other._filtered is None else list(other._filtered)
-        self._mean_bar, self._var_bar2, self.excitation_bar = other._mean_bar, other._var_bar2, other.excitation_bar
-        self._steps = other._steps
-        self.adapted, self.status, self.pressure_bar = other.adapted, other.status, other.pressure_bar
+        self._state[:] = other._state
+        self.pressure_bar = other.pressure_bar
 
     def step(self, slip_radps: float, v: float, f_radps2: float) -> float:
         """Advance over the period that just ended (inputs of the previous cycle); return P [bar] now."""
-        d = self.design
-        phi, gv, gf, k, x = self._phi, self._gv, self._gf, self._k, self.x
-        y = slip_radps
-        theta = self._theta_v
-        u = theta * self._v
-        fe = f_radps2 if self._f_eff is None else self._f_eff
-        pred = [phi[i][0] * x[0] + phi[i][1] * x[1] + phi[i][2] * x[2] + phi[i][3] * x[3] + gv[i] * u + gf[i] * fe
-                for i in range(4)]
-        innovation = y - pred[0]
-        x = [pred[i] + k[i] * innovation for i in range(4)]
-        self.x = x
-        pi_bar = x[1] + d.d * theta * v + x[3]  # torque-equivalent pressure theta P
-        pressure = pi_bar / theta
-        # the actuator model open loop (its sub-block of phi: y and delta do not enter it)
-        m = self._model
-        m2 = phi[1][1] * m[0] + phi[1][2] * m[1] + gv[1] * self._v
-        m3 = phi[2][1] * m[0] + phi[2][2] * m[1] + gv[2] * self._v
-        self._model = [m2, m3]
-        model_bar = m2 + d.d * v
-        self._adapt(y, f_radps2, model_bar)
-        # the next period's known input: the fade of the damping and no clutch torque below 0 bar
-        alpha, beta = d.alpha_per_s, d.beta_radps2_per_bar
-        self._f_eff = (f_radps2 - alpha * (damping_fade(pressure, d.damping_fade_bar) - 1.0) * y
-                       + beta * min(pi_bar, 0.0))
-        # a new theta rescales the filter's actuator states (pi = theta P keeps P)
-        new_theta = self.theta
-        if new_theta != theta:
-            scale = new_theta / theta
-            x[1] *= scale
-            x[2] *= scale
-            self._theta_v = new_theta
-        self._v = v
-        self.pressure_bar = pressure
-        return pressure
+        p = adaptive_step(self._phi, self._gv, self._gf, self._k, self._params, self._state, slip_radps, v, f_radps2)
+        self.pressure_bar = p
+        return p
 
-    def _adapt(self, y: float, f_radps2: float, model_bar: float) -> None:
-        """Filtered regression for kappa, gated on excitation (see the module doc); sets ``status``."""
-        d = self.design
-        fade_bar = d.damping_fade_bar
-        g = f_radps2 - d.alpha_per_s * damping_fade(model_bar, fade_bar) * y
-        p_pos = model_bar if model_bar > 0.0 else 0.0
-        flt = self._filtered
-        if flt is None:  # filters start in steady state at the first sample
-            flt = [y, g, p_pos]
-            self._mean_bar, self._var_bar2 = p_pos, 0.0
-        else:
-            r = self._rate
-            flt[0] += r * (y - flt[0])
-            flt[1] += r * (g - flt[1])
-            flt[2] += r * (p_pos - flt[2])
-        self._filtered = flt
-        lam = d.filter_rate_per_s
-        # z / beta = -kappa H[P_m] + bias / beta
-        z = (lam * (y - flt[0]) - flt[1]) / d.beta_radps2_per_bar
-        forget = self._forget
-        rate = self._excitation_rate  # exponentially weighted mean and variance over excitation_window_s
-        dev = flt[2] - self._mean_bar
-        self._mean_bar += rate * dev
-        self._var_bar2 = (1.0 - rate) * (self._var_bar2 + rate * dev * dev)
-        self.excitation_bar = math.sqrt(self._var_bar2)
-        self._steps += 1
-        excited = (self.excitation_bar >= d.excitation_min_bar and y >= d.slip_min_radps
-                   and model_bar >= fade_bar and self._steps > self._settle_steps)
-        if excited:
-            r0, r1 = -flt[2], 1.0
-            c = self._cov
-            c0 = c[0][0] * r0 + c[0][1] * r1
-            c1 = c[1][0] * r0 + c[1][1] * r1
-            den = forget + r0 * c0 + r1 * c1
-            g0, g1 = c0 / den, c1 / den
-            err = z - (self._rls[0] * r0 + self._rls[1] * r1)
-            self._rls = [self._rls[0] + g0 * err, self._rls[1] + g1 * err]
-            self._cov = [[(c[0][0] - g0 * c0) / forget, (c[0][1] - g0 * c1) / forget],
-                         [(c[1][0] - g1 * c0) / forget, (c[1][1] - g1 * c1) / forget]]
-            lo, hi = d.kappa_range
-            self.kappa = min(max(self._rls[0], lo), hi)
-            self.theta = self.kappa ** d.mu_share
-            self.adapted = True
-        if abs(math.log(self.kappa)) > d.gain_error_threshold and 0.0 < d.mu_share < 1.0:
-            self.status = AdaptiveStatus.AMBIGUOUS
-        elif excited:
-            self.status = AdaptiveStatus.ADAPTING
-        else:
-            self.status = AdaptiveStatus.HOLDING if self.adapted else AdaptiveStatus.INIT
+    @property
+    def x(self) -> list[float]:
+        """The filter's state ``[y rad/s, x2 bar, x3 bar/s, delta bar]`` (torque-equivalent pressure)."""
+        return [float(v) for v in self._state[k.S_Y:k.S_DELTA + 1]]
+
+    @property
+    def kappa(self) -> float:
+        return float(self._state[k.S_KAPPA])
+
+    @property
+    def theta(self) -> float:
+        return float(self._state[k.S_THETA])
+
+    @property
+    def excitation_bar(self) -> float:
+        return float(self._state[k.S_EXCITATION])
+
+    @property
+    def adapted(self) -> bool:
+        return bool(self._state[k.S_ADAPTED])
+
+    @property
+    def status(self) -> AdaptiveStatus:
+        return AdaptiveStatus(int(self._state[k.S_STATUS]))

@@ -3,11 +3,16 @@
 The controller outputs a desired clutch pressure (bar); the actuator model's inverse static map turns
 it into PWM duty (%). Slip in rpm, positive when the engine drives. Anti-windup by clamping the
 integrator when the duty saturates, and by holding it while the command is not applied (``hold_integrator``:
-the TCU's command-loss plausibility, ``tcu_emulator.command_plausibility``).
+the TCU's command-loss plausibility, ``tcu_emulator.command_plausibility``). The arithmetic is
+``tcu_emulator.kernels.control`` (numba, one source).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
+import numpy as np
+
+from tcu_emulator.kernels import control as k
 
 
 @dataclass(frozen=True)
@@ -24,30 +29,39 @@ class SlipControllerParams:
     inner_correction_max_bar: float = field(default=1.0, metadata={"min": 0.0, "max": 5.0})
 
 
+def controller_params(p: SlipControllerParams) -> np.ndarray:
+    """``p`` as the control kernels take it (``tcu_emulator.kernels.control``'s ``C_*`` layout)."""
+    params = np.zeros(k.CONTROLLER_SIZE)
+    params[k.C_KP], params[k.C_KI] = p.kp_bar_per_rpm, p.ki_bar_per_rpm_s
+    params[k.C_P_MIN], params[k.C_P_MAX] = p.pressure_min_bar, p.pressure_max_bar
+    params[k.C_FEEDFORWARD] = 1.0 if p.feedforward else 0.0
+    params[k.C_INNER_KP], params[k.C_INNER_KI] = p.inner_kp, p.inner_ki_per_s
+    params[k.C_INNER_LIMIT] = p.inner_correction_max_bar
+    return params
+
+
 class SlipController:
     """``step(target_slip_rpm, slip_rpm, feedforward_bar, dt_s, hold_integrator=False) -> pressure demand (bar)``."""
 
     def __init__(self, p: SlipControllerParams):
         self.p = p
-        self.integral_bar = 0.0
+        self._params = controller_params(p)
+        self._integral = np.zeros(1)
+
+    @property
+    def integral_bar(self) -> float:
+        """The PI's integrator (bar)."""
+        return float(self._integral[0])
 
     def reset(self, integral_bar: float = 0.0) -> None:
-        self.integral_bar = integral_bar
+        self._integral[0] = integral_bar
 
     def step(self, target_slip_rpm: float, slip_rpm: float, feedforward_bar: float, dt_s: float,
              hold_integrator: bool = False) -> float:
         """``hold_integrator``: the actuator does not get the command (the slip does not answer it): the
         integrator keeps its value instead of winding up."""
-        p = self.p
-        # more slip than wanted -> more pressure
-        error = slip_rpm - target_slip_rpm
-        ff = feedforward_bar if p.feedforward else 0.0
-        candidate = self.integral_bar + p.ki_bar_per_rpm_s * error * dt_s
-        demand = ff + p.kp_bar_per_rpm * error + candidate
-        if not hold_integrator and p.pressure_min_bar < demand < p.pressure_max_bar:
-            self.integral_bar = candidate  # integrate only while not saturated (anti-windup)
-        demand = ff + p.kp_bar_per_rpm * error + self.integral_bar
-        return min(max(demand, p.pressure_min_bar), p.pressure_max_bar)
+        return k.slip_controller_step(self._params, self._integral, target_slip_rpm, slip_rpm, feedforward_bar, dt_s,
+                                      bool(hold_integrator))
 
 
 class PressureLoop:
@@ -57,15 +71,16 @@ class PressureLoop:
 
     def __init__(self, p: SlipControllerParams):
         self.p = p
-        self.integral_bar = 0.0
+        self._params = controller_params(p)
+        self._integral = np.zeros(1)
+
+    @property
+    def integral_bar(self) -> float:
+        """The inner PI's integrator (bar)."""
+        return float(self._integral[0])
 
     def reset(self) -> None:
-        self.integral_bar = 0.0
+        self._integral[0] = 0.0
 
     def step(self, demand_bar: float, estimate_bar: float, dt_s: float) -> float:
-        p = self.p
-        error = demand_bar - estimate_bar
-        limit = p.inner_correction_max_bar
-        self.integral_bar = min(max(self.integral_bar + p.inner_ki_per_s * error * dt_s, -limit), limit)
-        correction = min(max(p.inner_kp * error + self.integral_bar, -limit), limit)
-        return demand_bar + correction
+        return k.pressure_loop_step(self._params, self._integral, demand_bar, estimate_bar, dt_s)

@@ -13,14 +13,20 @@ do what its identified model says (a leak, a sticking valve, a weak supply ...).
 ``CONFIRMED`` (latched: a stored fault) once it has exceeded 1 for ``confirm_s`` without a break, back to
 ``PASSED`` from ``PENDING`` as soon as it is below. The bound is a guarantee, so the monitor has no false
 alarms inside the design ranges by construction, and it detects only faults larger than the uncertainty
-allows — a conservative monitor, by design. Plain floats: it runs in the 100 Hz task.
+allows — a conservative monitor, by design. It runs in the 100 Hz task.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from tcu_emulator.kernels import control as k
+
 PASSED, PENDING, CONFIRMED = "PASSED", "PENDING", "CONFIRMED"
-STATE_CODES = {PASSED: 0, PENDING: 1, CONFIRMED: 2}
+STATES = (PASSED, PENDING, CONFIRMED)  # by code (tcu_emulator.kernels.control)
+STATE_CODES = {name: code for code, name in enumerate(STATES)}
 
 
 @dataclass(frozen=True)
@@ -45,7 +51,8 @@ class UncertaintyBound:
 
 
 class ActuatorMonitor:
-    """``step(t_s, gear, w_radps2, slip_radps, pressure_bar)`` once per valid TCU cycle; ``state``, ``ratio``."""
+    """``step(t_s, gear, w_radps2, slip_radps, pressure_bar)`` once per valid TCU cycle; ``state``, ``ratio``. The
+    step's arithmetic is ``tcu_emulator.kernels.control.monitor_step`` (numba, one source)."""
 
     def __init__(self, bounds_by_gear: dict[int, UncertaintyBound], cycle_s: float, confirm_s: float = 0.5):
         if not bounds_by_gear:
@@ -55,33 +62,40 @@ class ActuatorMonitor:
         self.bounds = dict(bounds_by_gear)
         self.confirm_s = float(confirm_s)
         self.confirm_cycles = max(1, int(round(confirm_s / cycle_s)))
-        self.state = PASSED
-        self.ratio = 0.0
-        self.max_ratio = 0.0
-        self.confirmed_at_s: float | None = None
-        self.first_pending_s: float | None = None
-        self._exceeded = 0
+        positive = [g for g in self.bounds if g >= 1]
+        self._bounds = np.zeros((max(positive, default=0), 4))  # row gear - 1: (has a bound, the three terms)
+        for gear, b in self.bounds.items():
+            if gear >= 1:
+                self._bounds[gear - 1] = (1.0, b.constant_radps2, b.per_slip_per_s, b.per_pressure_radps2_per_bar)
+        self._state = np.zeros(k.MONITOR_SIZE)
+        self._state[k.M_CONFIRMED_AT] = self._state[k.M_FIRST_PENDING] = math.nan
 
     def step(self, t_s: float, gear: int, w_radps2: float, slip_radps: float, pressure_bar: float) -> str:
-        bound = self.bounds.get(gear)
-        if bound is None:
-            return self.state
-        self.ratio = abs(w_radps2) / bound.at(slip_radps, pressure_bar)
-        self.max_ratio = max(self.max_ratio, self.ratio)
-        if self.state == CONFIRMED:
-            return self.state
-        if self.ratio > 1.0:
-            self._exceeded += 1
-            if self.first_pending_s is None:
-                self.first_pending_s = t_s
-            self.state = PENDING
-            if self._exceeded >= self.confirm_cycles:
-                self.state = CONFIRMED
-                self.confirmed_at_s = t_s
-        else:
-            self._exceeded = 0
-            self.state = PASSED
-        return self.state
+        return STATES[k.monitor_step(self._bounds, self._state, self.confirm_cycles, t_s, gear, w_radps2, slip_radps,
+                                     pressure_bar)]
+
+    @property
+    def state(self) -> str:
+        return STATES[int(self._state[k.M_STATE])]
+
+    @property
+    def ratio(self) -> float:
+        """|w| / bound of the last step with a bound."""
+        return float(self._state[k.M_RATIO])
+
+    @property
+    def max_ratio(self) -> float:
+        return float(self._state[k.M_MAX_RATIO])
+
+    @property
+    def confirmed_at_s(self) -> float | None:
+        t = float(self._state[k.M_CONFIRMED_AT])
+        return None if math.isnan(t) else t
+
+    @property
+    def first_pending_s(self) -> float | None:
+        t = float(self._state[k.M_FIRST_PENDING])
+        return None if math.isnan(t) else t
 
     def summary(self) -> dict:
         return {"state": self.state, "confirmed_at_s": self.confirmed_at_s, "first_pending_s": self.first_pending_s,

@@ -10,12 +10,16 @@ being read as pressure:
 
 Discretised once with a zero-order hold over the TCU period (inputs v, f of the period that ended); the
 steady-state gain comes from the discrete Riccati equation (``tcu_design.kalman_design``, scipy, at design
-time only); the TCU reads the result as a :class:`KalmanDesign` from the design file. The runtime class uses
-plain floats: no numpy, no scipy in the 100 Hz loop.
+time only); the TCU reads the result as a :class:`KalmanDesign` from the design file. The runtime class runs a
+numba kernel over its arrays: no scipy in the 100 Hz loop.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
+
+from tcu_emulator.kernels.kalman_step import STATE_SIZE, kalman_step
 
 
 @dataclass(frozen=True)
@@ -34,23 +38,28 @@ class DisturbanceKalman:
     """Runtime filter: ``reset(slip_radps, pressure_bar)``, ``step(slip_radps, v, f_radps2) -> P_c bar``.
 
     ``step`` gets this cycle's slip and this cycle's commanded ``v``; the prediction uses the previous
-    cycle's ``v`` and ``f`` (held over the period that just ended), like ``RobustObserver``.
+    cycle's ``v`` and ``f`` (held over the period that just ended), like ``RobustObserver``. The period's
+    arithmetic is ``tcu_emulator.kernels.kalman_step`` (numba, one source).
     """
 
     def __init__(self, design: KalmanDesign):
         self.design = design
-        self._phi = design.phi
-        self._gamma = design.gamma
-        self._k = design.gain
-        self.x = [0.0, 0.0, 0.0, 0.0]
-        self._v = 0.0
-        self._f: float | None = 0.0
+        self._phi = np.array(design.phi, dtype=float)
+        self._gamma = np.array(design.gamma, dtype=float)
+        self._k = np.array(design.gain, dtype=float)
+        self._d = float(design.d)
+        self._state = np.zeros(STATE_SIZE)
         self.pressure_bar = 0.0
+
+    @property
+    def x(self) -> list[float]:
+        """``[y rad/s, x2 bar, x3 bar/s, w rad/s^2]``."""
+        return [float(v) for v in self._state[:4]]
 
     def reset(self, slip_radps: float, pressure_bar: float = 0.0) -> None:
         """Slip ``slip_radps``, the actuator in its steady state at ``pressure_bar`` (the input that holds it
         held), no disturbance; the first step takes the slip-row term ``f`` of its own cycle."""
-        phi, gamma = self._phi, self._gamma
+        phi, gamma = self.design.phi, self.design.gamma
         # steady state of the actuator block per unit v: (I - phi_23) x_23 = gamma_23,v
         a11, a12, a21, a22 = 1.0 - phi[1][1], -phi[1][2], -phi[2][1], 1.0 - phi[2][2]
         det = a11 * a22 - a12 * a21
@@ -58,27 +67,19 @@ class DisturbanceKalman:
         x3_per_v = (a11 * gamma[2][0] - a21 * gamma[1][0]) / det
         gain = x2_per_v + self.design.d
         v = pressure_bar / gain if gain != 0.0 else 0.0
-        self.x = [float(slip_radps), x2_per_v * v, x3_per_v * v, 0.0]
-        self._v = v
-        self._f = None
+        self._state[:] = (float(slip_radps), x2_per_v * v, x3_per_v * v, 0.0, v, 0.0, 0.0)
         self.pressure_bar = float(pressure_bar)
 
     def step(self, slip_radps: float, v: float, f_radps2: float) -> float:
-        phi, gamma, k, x = self._phi, self._gamma, self._k, self.x
-        v_prev, f_prev = self._v, (f_radps2 if self._f is None else self._f)
-        pred = [phi[i][0] * x[0] + phi[i][1] * x[1] + phi[i][2] * x[2] + phi[i][3] * x[3]
-                + gamma[i][0] * v_prev + gamma[i][1] * f_prev for i in range(4)]
-        innovation = slip_radps - pred[0]
-        self.x = [pred[i] + k[i] * innovation for i in range(4)]
-        self._v, self._f = v, f_radps2
-        self.pressure_bar = self.x[1] + self.design.d * v
-        return self.pressure_bar
+        p = kalman_step(self._phi, self._gamma, self._k, self._state, self._d, slip_radps, v, f_radps2)
+        self.pressure_bar = p
+        return p
 
     def adopt_state(self, other: DisturbanceKalman) -> None:
         """Continue from ``other``'s estimate (the design of another gear)."""
-        self.x = list(other.x)
-        self._v, self._f, self.pressure_bar = other._v, other._f, other.pressure_bar
+        self._state[:] = other._state
+        self.pressure_bar = other.pressure_bar
 
     @property
     def disturbance_radps2(self) -> float:
-        return self.x[3]
+        return float(self._state[3])

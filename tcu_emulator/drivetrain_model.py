@@ -3,7 +3,8 @@
 The TCU knows the car only through CAN and its calibration: converter K/TR tables, nominal inertias,
 clutch gain and damping. From the CAN signals it computes the known part of the slip dynamics
 (DESIGN.md §4):  f = (T_e - T_p)/I_e - (T_t - T_l/(r_t r_f))/I_v   [rad/s^2],
-and the clutch pressure that would balance the engine at steady slip (the controller's feedforward).
+and the clutch pressure that would balance the engine at steady slip (the controller's feedforward); the arithmetic
+is ``tcu_emulator.kernels.drivetrain`` (numba, one source).
 Speeds rad/s, torques N m, pressure bar.
 
 The applied clutch's damping fades in over the first ``damping_fade_bar`` of pressure (an open clutch
@@ -18,6 +19,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from tcu_emulator.kernels import drivetrain as kernels
+from tcu_emulator.kernels.drivetrain import damping_fade
+
+__all__ = ["DrivetrainCalibration", "DrivetrainModel", "damping_fade"]
 
 RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
 
@@ -42,14 +48,6 @@ class DrivetrainCalibration:
     overall_ratio_by_gear: tuple[float, ...] = (11.487, 6.180, 4.042, 2.878)
 
 
-def damping_fade(pressure_bar: float, fade_bar: float) -> float:
-    """Share (0..1) of the clutch damping acting at ``pressure_bar``: min(max(P, 0) / fade_bar, 1)."""
-    if pressure_bar <= 0.0:
-        return 0.0
-    share = pressure_bar / fade_bar
-    return share if share < 1.0 else 1.0
-
-
 class DrivetrainModel:
     """Evaluates the calibrated converter and the known slip-dynamics term ``f``."""
 
@@ -65,37 +63,31 @@ class DrivetrainModel:
         self._sr = np.asarray(sr)
         self._capacity = np.asarray(capacity)
         self._tr = np.asarray(list(cal.converter_torque_ratio) + [1.0])
+        self._cal = np.array((cal.engine_inertia_kgm2, cal.road_load_a0_n, cal.road_load_a2_n_per_mps2,
+                              cal.tire_radius_m, cal.damping_nms_per_rad, cal.clutch_gain_nm_per_bar), dtype=float)
+        self._inertia = np.array(cal.vehicle_inertia_by_gear_kgm2, dtype=float)
+        self._ratio = np.array(cal.overall_ratio_by_gear, dtype=float)
 
     def converter_torques(self, w_e_radps: float, w_t_radps: float) -> tuple[float, float]:
         """Impeller and turbine torque (N m) in drive; 0 when the engine does not drive the turbine."""
-        n_e = w_e_radps * RADPS_TO_RPM
-        if n_e <= 0.0 or w_t_radps >= w_e_radps:
-            return 0.0, 0.0
-        sr = max(w_t_radps, 0.0) / w_e_radps
-        t_p = float(np.interp(sr, self._sr, self._capacity)) * n_e * n_e
-        return t_p, float(np.interp(sr, self._sr, self._tr)) * t_p
+        return kernels.converter_torques(self._sr, self._capacity, self._tr, w_e_radps, w_t_radps)
 
     def inertias(self, gear: int) -> tuple[float, float]:
         by_gear = self.cal.vehicle_inertia_by_gear_kgm2
         return self.cal.engine_inertia_kgm2, by_gear[min(max(gear, 1), len(by_gear)) - 1]
 
     def road_load_at_turbine_nm(self, vehicle_speed_mps: float, gear: int) -> float:
-        cal = self.cal
-        ratio = cal.overall_ratio_by_gear[min(max(gear, 1), len(cal.overall_ratio_by_gear)) - 1]
-        force = cal.road_load_a0_n + cal.road_load_a2_n_per_mps2 * vehicle_speed_mps * abs(vehicle_speed_mps)
-        return force * cal.tire_radius_m / ratio
+        return kernels.road_load_at_turbine_nm(self._cal, self._ratio, vehicle_speed_mps, gear)
 
     def known_slip_dynamics(self, w_e_radps: float, w_t_radps: float, engine_torque_nm: float,
                             vehicle_speed_mps: float, gear: int) -> float:
         """f = (T_e - T_p)/I_e - (T_t - T_l/(r_t r_f))/I_v in rad/s^2 (T_e is the ECU estimate)."""
-        t_p, t_t = self.converter_torques(w_e_radps, w_t_radps)
-        i_e, i_v = self.inertias(gear)
-        return (engine_torque_nm - t_p) / i_e - (t_t - self.road_load_at_turbine_nm(vehicle_speed_mps, gear)) / i_v
+        return kernels.known_slip_dynamics(self._sr, self._capacity, self._tr, self._cal, self._inertia, self._ratio,
+                                           w_e_radps, w_t_radps, engine_torque_nm, vehicle_speed_mps, gear)
 
     def feedforward_pressure_bar(self, w_e_radps: float, w_t_radps: float, engine_torque_nm: float,
                                  vehicle_speed_mps: float, gear: int) -> float:
         """Pressure that makes dy/dt = 0 at the current slip: k_c P = f / (1/I_e + 1/I_v) - c y."""
-        i_e, i_v = self.inertias(gear)
-        f = self.known_slip_dynamics(w_e_radps, w_t_radps, engine_torque_nm, vehicle_speed_mps, gear)
-        slip = w_e_radps - w_t_radps
-        return (f / (1.0 / i_e + 1.0 / i_v) - self.cal.damping_nms_per_rad * slip) / self.cal.clutch_gain_nm_per_bar
+        return kernels.feedforward_pressure_bar(self._sr, self._capacity, self._tr, self._cal, self._inertia,
+                                                self._ratio, w_e_radps, w_t_radps, engine_torque_nm,
+                                                vehicle_speed_mps, gear)

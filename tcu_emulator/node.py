@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import can
+import numpy as np
 
 from tcc_can import messages
 from tcc_can.bench_control import ControlOverrides
@@ -33,6 +34,7 @@ from tcc_can.e2e import STATES, VALID, E2EStateMachine, E2ESupervisionParams
 from tcc_can.enums import ObserverStatus, TccMode
 from tcu_emulator.command_plausibility import CommandPlausibility, CommandPlausibilityParams
 from tcu_emulator.diagnosis import STATE_CODES as DIAG_STATE_CODES
+from tcu_emulator.kernels.control import inverse_map_duty_pct
 from tcu_emulator.plausibility import InputPlausibility, InputPlausibilityLimits
 from tcu_emulator.shift_schedule import ShiftScheduleParams
 from tcu_emulator.signal_columns import LUENBERGER, PUBLISHED, ROBUST, column_names, log_only_estimators
@@ -87,24 +89,11 @@ class InverseStaticMap:
                 best = p
                 mono_p.append(p)
                 mono_d.append(d)
-        self._p = mono_p
-        self._d = mono_d
+        self._p = np.array(mono_p)
+        self._d = np.array(mono_d)
 
     def duty_pct(self, pressure_bar: float) -> float:
-        ps, ds = self._p, self._d
-        if pressure_bar <= ps[0]:
-            return ds[0]
-        if pressure_bar >= ps[-1]:
-            return ds[-1]
-        lo, hi = 0, len(ps) - 1
-        while hi - lo > 1:
-            mid = (lo + hi) // 2
-            if ps[mid] <= pressure_bar:
-                lo = mid
-            else:
-                hi = mid
-        f = (pressure_bar - ps[lo]) / (ps[hi] - ps[lo])
-        return ds[lo] + f * (ds[hi] - ds[lo])
+        return inverse_map_duty_pct(self._p, self._d, pressure_bar)
 
 
 @dataclass

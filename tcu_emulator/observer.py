@@ -44,8 +44,18 @@ import math
 
 import numpy as np
 
-from tcu_emulator.kernels.observer_step import F_PREV, HAVE_F, INNOVATION, STATE_SIZE, V_PREV, X1, X2, X3, \
-    Y_PREV, robust_observer_step
+from tcu_emulator.kernels.observer_step import (
+    F_PREV,
+    HAVE_F,
+    INNOVATION,
+    STATE_SIZE,
+    V_PREV,
+    X1,
+    X2,
+    X3,
+    Y_PREV,
+    robust_observer_step,
+)
 from tcu_emulator.linalg import expm
 from tcu_emulator.observer_records import ObserverDesign
 

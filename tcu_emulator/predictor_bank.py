@@ -64,9 +64,9 @@ class PredictorBank:
         """Every point as if ``duty_pct`` had been applied forever with output ``pressure_bar`` (None: each point's
         own static pressure); the play operators at ``duty_pct``."""
         own = pressure_bar is None
+        start_bar = 0.0 if pressure_bar is None else float(pressure_bar)
         self.input_v = bank_reset(self._a, self._b, self._order, self._poly, self._limits, self._state, self._play,
-                                  self._v, self._gain_ratio, self._i, self._w, 0.0 if own else float(pressure_bar),
-                                  own, float(duty_pct))
+                                  self._v, self._gain_ratio, self._i, self._w, start_bar, own, float(duty_pct))
 
     def step(self, duty_pct: float) -> float:
         """Advance every point one sample with this cycle's duty (%); the blended prediction (bar)."""
