@@ -14,6 +14,7 @@ supervision state machine over many frames is a separate concern and builds on `
 from __future__ import annotations
 
 import importlib.resources
+import os
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,7 +23,7 @@ import can
 import cantools
 from e2e.p02 import e2e_p02_check, e2e_p02_protect
 
-from . import e2e
+from . import dbc_cache, e2e
 from .frame_layout import FrameLayout, compile_layout
 
 # The repository's dbc/ is installed as the data package ``tcc_can.dbc`` (pyproject.toml: package-dir).
@@ -52,7 +53,22 @@ IGNORE_REASONS = (IGNORE_UNKNOWN_ID, IGNORE_EXTENDED_ID, IGNORE_OWN_ID)
 
 
 def load_database(path: str = DEFAULT_DBC_PATH) -> cantools.database.can.Database:
-    """Load the project DBC (raises ``ValueError`` naming the file if it cannot be parsed)."""
+    """Load the project DBC (raises ``ValueError`` naming the file if it cannot be parsed): from the parsed
+    copy in ``tcc_can.dbc_cache`` when the file's bytes are those it was parsed from, else parsed and kept."""
+    try:
+        with open(path, "rb") as fh:
+            key = dbc_cache.entry_key(fh.read(), os.path.splitext(path)[1])
+    except OSError:  # not readable: cantools' attempt below says why, as without a cache
+        key = None
+    database = dbc_cache.load(key) if key is not None else None
+    if database is None:
+        database = _parse_database(path)
+        if key is not None:
+            dbc_cache.store(key, database)
+    return database
+
+
+def _parse_database(path: str) -> cantools.database.can.Database:
     try:
         database = cantools.database.load_file(path, strict=True)
     except FileNotFoundError:
@@ -139,6 +155,9 @@ class FrameSender:
         self._values: dict[str, float] = {s.name: 0 for s in spec.message.signals}
         self._encode = spec.layout.encode if spec.layout is not None else spec.encode
         self._data_id_list = spec.data_id_list
+        # the E2E signals (both set where data_id_list is)
+        self._counter_signal: str = spec.counter_signal or ""
+        self._crc_signal: str = spec.crc_signal or ""
         self._frame_id = spec.frame_id
         # physical range of each signal, looked up once: values outside are clamped (and counted)
         self._limits = {s.name: (s.minimum, s.maximum) for s in spec.message.signals
@@ -151,27 +170,28 @@ class FrameSender:
         A value outside the DBC range is sent at the range limit, NaN as 0 (both counted in ``saturated``):
         a diverging estimate must not stop the node.
         """
-        spec = self.spec
         merged = self._values
         limits = self._limits
         for name, value in values.items():
-            lo, hi = limits.get(name, (None, None))
-            if value != value:  # NaN
-                value = 0
-                self.saturated += 1
-            elif lo is not None and not lo <= value <= hi:
-                value = lo if value < lo else hi
+            bounds = limits.get(name)
+            if bounds is None:
+                if value != value:  # NaN
+                    value = 0
+                    self.saturated += 1
+            elif not bounds[0] <= value <= bounds[1]:  # outside the range, or NaN (no comparison holds)
+                lo, hi = bounds
+                value = 0 if value != value else (lo if value < lo else hi)
                 self.saturated += 1
             merged[name] = value
-        if self._data_id_list is None:
+        data_id_list = self._data_id_list
+        if data_id_list is None:
             payload: bytes | bytearray = self._encode(merged)
         else:
             counter = self.counter
-            assert spec.counter_signal is not None and spec.crc_signal is not None  # set with data_ids
-            merged[spec.counter_signal] = counter
-            merged[spec.crc_signal] = 0
+            merged[self._counter_signal] = counter
+            merged[self._crc_signal] = 0
             payload = bytearray(self._encode(merged))
-            e2e_p02_protect(payload, self._data_id_list, length=0, increment_counter=False)  # CRC into byte 0
+            e2e_p02_protect(payload, data_id_list, length=0, increment_counter=False)  # CRC into byte 0
             self.counter = (counter + 1) % COUNTER_MODULO
         return can.Message(arbitration_id=self._frame_id, data=payload, is_extended_id=False,
                            timestamp=timestamp_s)
@@ -221,9 +241,13 @@ class FrameReceiver:
                  plausibility=None):
         self._by_id = {spec.frame_id: spec for spec in specs}
         self._known_ids = frozenset(self._by_id if known_ids is None else known_ids) | frozenset(self._by_id)
-        # event-triggered messages (no cycle time in the DBC, e.g. BENCH_Control): their senders come and go,
-        # so the counter is not supervised for sequence (the CRC over the counter's data ID still is)
-        self._event_ids = frozenset(spec.frame_id for spec in specs if not spec.cycle_time_ms)
+        # per frame ID, what the per-frame checks read: (name, length, E2E DataIDList or None, whether the
+        # counter's step is supervised, the decode function). Event-triggered messages (no cycle time in the
+        # DBC, e.g. BENCH_Control): their senders come and go, so the counter is not supervised for sequence
+        # (the CRC over the counter's data ID still is). The plausibility check is read at each frame.
+        self._plans = {spec.frame_id: (spec.name, spec.message.length, spec.data_id_list, bool(spec.cycle_time_ms),
+                                       spec.layout.decode if spec.layout is not None else spec.decode)
+                       for spec in specs}
         self._own_ids = frozenset(own_ids)
         self._last_counter: dict[int, int] = {}
         self._status: dict[str, str] = {}  # newest check status per message since take_status()
@@ -242,20 +266,41 @@ class FrameReceiver:
         if msg.is_extended_id:
             self._ignore(IGNORE_EXTENDED_ID)
             return None
-        spec = self._by_id.get(msg.arbitration_id)
-        if spec is None:
+        frame_id = msg.arbitration_id
+        plan = self._plans.get(frame_id)
+        if plan is None:
             if msg.is_error_frame or msg.is_remote_frame:
                 self.stats.ignored += 1
-            elif msg.arbitration_id in self._own_ids:
+            elif frame_id in self._own_ids:
                 self._ignore(IGNORE_OWN_ID)
-            elif msg.arbitration_id not in self._known_ids:
+            elif frame_id not in self._known_ids:
                 self._ignore(IGNORE_UNKNOWN_ID)
             else:  # a DBC message for the other nodes
                 self.stats.ignored += 1
             return None
-        result = self._check_and_decode(spec, msg)
-        if not (msg.is_error_frame or msg.is_remote_frame):
-            self._status[spec.name] = e2e.OK if result is not None else self._last_reject
+        if msg.is_error_frame or msg.is_remote_frame:
+            self.stats.ignored += 1
+            return None
+        name, length, data_id_list, sequence_checked, decode = plan
+        data = msg.data
+        result = None
+        if len(data) != length:
+            self._reject(REJECT_DLC)
+        elif data_id_list is None or self._counter_ok(data, data_id_list, frame_id, sequence_checked):
+            try:
+                values = decode(data)
+            except Exception:  # cantools raises various errors on malformed payloads
+                self._reject(REJECT_DECODE)
+            else:
+                plausibility = self.plausibility
+                problem = None if plausibility is None else plausibility(name, values)
+                if problem is None:
+                    self.stats.accepted += 1
+                    result = name, values
+                else:
+                    self.last_implausibility = problem
+                    self._reject(REJECT_PLAUSIBILITY)
+        self._status[name] = e2e.OK if result is not None else self._last_reject
         return result
 
     def _ignore(self, reason: str) -> None:
@@ -266,47 +311,26 @@ class FrameReceiver:
         self.stats.rejected_by_reason[reason] += 1
         self._last_reject = CHECK_STATUS_BY_REJECT[reason]
 
-    def _check_and_decode(self, spec: FrameSpec | None, msg: can.Message) -> tuple[str, dict] | None:
-        stats = self.stats
-        if spec is None or msg.is_error_frame or msg.is_remote_frame:
-            stats.ignored += 1
-            return None
-        data = msg.data
-        if len(data) != spec.message.length:
-            self._reject(REJECT_DLC)
-            return None
-        data_id_list = spec.data_id_list
-        if data_id_list is not None:
-            counter = data[1] & 0x0F
-            if not e2e_p02_check(data, data_id_list, length=0):
-                self._reject(REJECT_CRC)
-                return None
-            last = self._last_counter.get(spec.frame_id)
-            if last is not None and spec.frame_id not in self._event_ids:  # event messages: CRC only
-                delta = (counter - last) % COUNTER_MODULO
-                if delta == 0:
-                    self._reject(REJECT_COUNTER_REPEAT)
-                    return None
-                if delta > self.max_delta_counter:
-                    self._last_counter[spec.frame_id] = counter
-                    self._reject(REJECT_SEQUENCE)  # a gap or a jump: a 4-bit counter cannot tell which
-                    return None
-                stats.lost += delta - 1
-            self._last_counter[spec.frame_id] = counter
-        try:
-            layout = spec.layout
-            values = layout.decode(data) if layout is not None else spec.decode(data)
-        except Exception:  # cantools raises various errors on malformed payloads
-            self._reject(REJECT_DECODE)
-            return None
-        if self.plausibility is not None:
-            problem = self.plausibility(spec.name, values)
-            if problem is not None:
-                self.last_implausibility = problem
-                self._reject(REJECT_PLAUSIBILITY)
-                return None
-        stats.accepted += 1
-        return spec.name, values
+    def _counter_ok(self, data: bytes | bytearray, data_id_list: bytes, frame_id: int,
+                    sequence_checked: bool) -> bool:
+        """The profile-2 CRC and, for a cyclic message, the alive counter's step; a failed check is rejected
+        (counted by reason) and returns False. A step of 2..max counts the frames between as lost."""
+        if not e2e_p02_check(data, data_id_list, length=0):
+            self._reject(REJECT_CRC)
+            return False
+        counter = data[1] & 0x0F
+        last = self._last_counter.get(frame_id)
+        self._last_counter[frame_id] = counter
+        if last is not None and sequence_checked:  # event messages: CRC only
+            delta = (counter - last) % COUNTER_MODULO
+            if delta == 0:
+                self._reject(REJECT_COUNTER_REPEAT)
+                return False
+            if delta > self.max_delta_counter:
+                self._reject(REJECT_SEQUENCE)  # a gap or a jump: a 4-bit counter cannot tell which
+                return False
+            self.stats.lost += delta - 1
+        return True
 
 
 class Codec:
