@@ -4,7 +4,9 @@ cantools parses the DBC and stays the source of truth for every layout (and the 
 ``tests/test_codec_oracle.py``: byte-identical encoding, identical decoding). When a message is loaded, each
 signal's start bit, length, byte order, signedness, scale and offset are read from its cantools ``Signal``
 and turned into a shift and a mask on the payload read as one integer, so encoding a frame is a few ``|``
-and ``<<`` and decoding a few ``>>`` and ``&``: no bitstruct format, no per-signal conversion object.
+and ``<<`` and decoding a few ``>>`` and ``&``: no bitstruct format, no per-signal conversion object. The
+message's encoder and decoder are written out as Python source with those numbers in it and compiled once
+(no loop over the signals per frame).
 
 The conversions are cantools' own, case by case (``cantools.database.conversion``): an identity signal
 (scale 1, offset 0) is ``round(value)`` and decodes to the raw ``int``; integer scale and offset (a
@@ -18,7 +20,7 @@ None) and its codec uses cantools itself.
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from cantools.database.conversion import BaseConversion, IdentityConversion, LinearIntegerConversion
@@ -78,60 +80,79 @@ def _signal_layout(signal, length_bytes: int) -> SignalLayout:
 class FrameLayout:
     """A message's signals compiled for ``encode(values) -> bytes`` and ``decode(data) -> dict``, equal to
     cantools' ``Message.encode(values, scaling=True, strict=False)`` and ``Message.decode(data,
-    decode_choices=False, scaling=True)`` (signals in the DBC's order)."""
+    decode_choices=False, scaling=True)`` (signals in the DBC's order).
+
+    Both are straight-line functions generated for the message when it is loaded (``_encoder_source``,
+    ``_decoder_source``: one statement per signal, its shift, mask, range, scale and offset written in as
+    constants), so the per-frame path runs no loop over signals and looks nothing up but the values."""
 
     def __init__(self, message, signals: tuple[SignalLayout, ...]):
         self.message = message
         self.length = message.length
         self.signals = signals
         self._has_big_endian = any(not s.little_endian for s in signals)
-        # one tuple per signal, in the order of the hot loops below
-        self._encode_plan = tuple((s.name, s.kind, s.scale, s.offset, s.raw_min, s.raw_max, s.mask, s.shift,
-                                   s.little_endian) for s in signals)
-        self._decode_plan = tuple((s.name, s.shift, s.mask, (1 << (s.length - 1)) if s.signed else 0,
-                                   1 << s.length, s.scale, s.offset, s.little_endian) for s in signals)
-
-    def encode(self, values: Mapping[str, float]) -> bytes:
+        self.encode: Callable[[Mapping[str, float]], bytes] = _compile(
+            _encoder_source(signals, self.length), "encode", {"_cantools_encode": self._cantools_encode})
         """The payload of ``values`` (physical units, every signal of the message present)."""
-        little = big = 0
-        try:
-            for name, kind, scale, offset, raw_min, raw_max, mask, shift, is_little in self._encode_plan:
-                value = values[name]
-                if kind == LINEAR:
-                    raw = round((value - offset) / scale)
-                elif kind == IDENTITY:
-                    raw = round(value)
-                else:  # LinearIntegerConversion.numeric_scaled_to_raw: exact when the step divides
-                    shifted = value - offset
-                    quotient, remainder = divmod(shifted, scale)
-                    raw = round(quotient if remainder == 0 else shifted / scale)
-                if not raw_min <= raw <= raw_max:
-                    return self._cantools_encode(values)
-                if is_little:
-                    little |= (raw & mask) << shift
-                else:
-                    big |= (raw & mask) << shift
-        except (TypeError, ValueError, OverflowError):  # not a number cantools would take: its own error
-            return self._cantools_encode(values)
-        if self._has_big_endian:
-            little |= int.from_bytes(big.to_bytes(self.length, "big"), "little")
-        return little.to_bytes(self.length, "little")
+        self.decode: Callable[[bytes | bytearray], dict] = _compile(
+            _decoder_source(signals, self._has_big_endian), "decode", {})
+        """Physical values of a payload of the message's length (cantools' types: ``int`` for identity and
+        integer conversions, else ``float``)."""
 
     def _cantools_encode(self, values: Mapping[str, float]) -> bytes:
         return self.message.encode(dict(values), scaling=True, strict=False)
 
-    def decode(self, data: bytes | bytearray) -> dict:
-        """Physical values of a payload of the message's length (cantools' types: ``int`` for identity and
-        integer conversions, else ``float``)."""
-        little = int.from_bytes(data, "little")
-        big = int.from_bytes(data, "big") if self._has_big_endian else 0
-        out = {}
-        for name, shift, mask, sign_bit, modulo, scale, offset, is_little in self._decode_plan:
-            raw = ((little if is_little else big) >> shift) & mask
-            if raw & sign_bit:
-                raw -= modulo
-            out[name] = raw * scale + offset
-        return out
+
+def _compile(source: str, name: str, namespace: dict) -> Callable:
+    code = compile(source, f"<frame_layout {name}>", "exec")
+    exec(code, namespace)  # noqa: S102 -- our own generated source, from the DBC's numbers only
+    return namespace[name]
+
+
+def _encoder_source(signals: tuple[SignalLayout, ...], length: int) -> str:
+    """``def encode(values)``: per signal, its raw value by the conversion cantools applies (a raw value outside
+    the signal's bits, or a value that does not convert: cantools encodes, and raises its own error), then
+    the raw values shifted into the payload read as one integer (Motorola ones through the big-endian one)."""
+    lines = ["def encode(values):", "    try:"]
+    little: list[str] = []
+    big: list[str] = []
+    for i, s in enumerate(signals):
+        lines.append(f"        value = values[{s.name!r}]")
+        if s.kind == LINEAR:
+            lines.append(f"        r{i} = round((value - {s.offset!r}) / {s.scale!r})")
+        elif s.kind == IDENTITY:
+            lines.append(f"        r{i} = round(value)")
+        else:  # LinearIntegerConversion.numeric_scaled_to_raw: exact when the step divides
+            lines += [f"        shifted = value - {s.offset!r}",
+                      f"        quotient, remainder = divmod(shifted, {s.scale!r})",
+                      f"        r{i} = round(quotient if remainder == 0 else shifted / {s.scale!r})"]
+        lines += [f"        if not {s.raw_min} <= r{i} <= {s.raw_max}:",
+                  "            return _cantools_encode(values)"]
+        (little if s.little_endian else big).append(f"((r{i} & {s.mask}) << {s.shift})")
+    lines += ["    except (TypeError, ValueError, OverflowError):  # not a number cantools would take: its own error",
+              "        return _cantools_encode(values)",
+              f"    little = {' | '.join(little) or '0'}"]
+    if big:
+        lines.append(f"    little |= int.from_bytes(({' | '.join(big)}).to_bytes({length}, 'big'), 'little')")
+    lines.append(f"    return little.to_bytes({length}, 'little')")
+    return "\n".join(lines) + "\n"
+
+
+def _decoder_source(signals: tuple[SignalLayout, ...], has_big_endian: bool) -> str:
+    """``def decode(data)``: per signal, its raw value from the payload read as one integer (two's complement
+    if signed), scaled as cantools scales it: ``raw * scale + offset`` (an identity conversion: the raw int)."""
+    lines = ["def decode(data):", "    little = int.from_bytes(data, 'little')"]
+    if has_big_endian:
+        lines.append("    big = int.from_bytes(data, 'big')")
+    items = []
+    for i, s in enumerate(signals):
+        lines.append(f"    r{i} = ({'little' if s.little_endian else 'big'} >> {s.shift}) & {s.mask}")
+        if s.signed:
+            lines += [f"    if r{i} & {1 << (s.length - 1)}:", f"        r{i} -= {1 << s.length}"]
+        identity = type(s.scale) is int and s.scale == 1 and type(s.offset) is int and s.offset == 0
+        items.append(f"{s.name!r}: r{i}" if identity else f"{s.name!r}: r{i} * {s.scale!r} + {s.offset!r}")
+    lines.append("    return {" + ", ".join(items) + "}")
+    return "\n".join(lines) + "\n"
 
 
 def compile_layout(message) -> FrameLayout | None:
