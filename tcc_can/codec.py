@@ -14,6 +14,7 @@ supervision state machine over many frames is a separate concern and builds on `
 from __future__ import annotations
 
 import importlib.resources
+import os
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,7 +23,7 @@ import can
 import cantools
 from e2e.p02 import e2e_p02_check, e2e_p02_protect
 
-from . import e2e
+from . import dbc_cache, e2e
 from .frame_layout import FrameLayout, compile_layout
 
 # The repository's dbc/ is installed as the data package ``tcc_can.dbc`` (pyproject.toml: package-dir).
@@ -52,7 +53,22 @@ IGNORE_REASONS = (IGNORE_UNKNOWN_ID, IGNORE_EXTENDED_ID, IGNORE_OWN_ID)
 
 
 def load_database(path: str = DEFAULT_DBC_PATH) -> cantools.database.can.Database:
-    """Load the project DBC (raises ``ValueError`` naming the file if it cannot be parsed)."""
+    """Load the project DBC (raises ``ValueError`` naming the file if it cannot be parsed): from the parsed
+    copy in ``tcc_can.dbc_cache`` when the file's bytes are those it was parsed from, else parsed and kept."""
+    try:
+        with open(path, "rb") as fh:
+            key = dbc_cache.entry_key(fh.read(), os.path.splitext(path)[1])
+    except OSError:  # not readable: cantools' attempt below says why, as without a cache
+        key = None
+    database = dbc_cache.load(key) if key is not None else None
+    if database is None:
+        database = _parse_database(path)
+        if key is not None:
+            dbc_cache.store(key, database)
+    return database
+
+
+def _parse_database(path: str) -> cantools.database.can.Database:
     try:
         database = cantools.database.load_file(path, strict=True)
     except FileNotFoundError:

@@ -1,5 +1,5 @@
 """What start-up skips or caches: python-can's MF4 support loaded on first use (hil.core.python_can), the bench's
-YAML read by libyaml under the same rules (hil.core.yaml_loader)."""
+YAML read by libyaml under the same rules (hil.core.yaml_loader), the parsed DBC kept on disk (tcc_can.dbc_cache)."""
 from __future__ import annotations
 
 import importlib.util
@@ -10,10 +10,12 @@ import subprocess
 import sys
 
 import can
+import cantools
 import pytest
 import yaml
 
 from hil.core import python_can, yaml_loader
+from tcc_can import codec, dbc_cache
 
 REPOSITORY = pathlib.Path(__file__).resolve().parent.parent
 # every YAML file of the repository: configs, scenarios, models, designs, batch plans, test data
@@ -173,3 +175,114 @@ def test_a_stream_that_cannot_be_read_twice_is_read_by_the_python_loader():
     assert yaml_loader.load(OneWayStream("a: 1e-3\n")) == {"a": 0.001}
     with pytest.raises(yaml_loader.DuplicateKeyError):
         yaml_loader.load(OneWayStream("a: 1\na: 2\n"))
+
+
+# -- the parsed DBC, cached -------------------------------------------------------------------------------------
+@pytest.fixture
+def cache_home(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    return tmp_path / "cache" / "tcc_hil" / "dbc"
+
+
+def _parses(monkeypatch) -> list[str]:
+    """Count cantools' parses of a file from here on."""
+    calls: list[str] = []
+    real = cantools.database.load_file
+
+    def counted(path, *args, **kwargs):
+        calls.append(str(path))
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(cantools.database, "load_file", counted)
+    return calls
+
+
+def _frames_of_every_message(matrix: codec.Codec) -> dict[str, tuple]:
+    """Each DBC message built with E2E from values of its own (min + 3/7 of its range, per signal), its payload by
+    cantools' own encode of the same values, and the frame decoded by a receiver."""
+    frames = {}
+    for name, spec in matrix.specs.items():
+        values = {}
+        for signal in spec.message.signals:
+            if signal.name in (spec.crc_signal, spec.counter_signal):
+                continue
+            low = signal.minimum if signal.minimum is not None else 0
+            high = signal.maximum if signal.maximum is not None else low + 10 * signal.scale
+            values[signal.name] = low + (high - low) * 3 / 7
+        frame = matrix.sender(name).build(values)
+        by_cantools = spec.message.encode({**values, **{s: 0 for s in (spec.crc_signal, spec.counter_signal) if s}},
+                                          scaling=True, strict=False)
+        frames[name] = (bytes(frame.data), bytes(by_cantools), matrix.receiver([name]).decode(frame))
+    return frames
+
+
+def test_a_cache_hit_gives_the_codec_of_a_cold_parse(cache_home, monkeypatch):
+    parses = _parses(monkeypatch)
+    cold = codec.Codec.from_dbc()  # parsed, and stored
+    assert len(parses) == 1 and len(list(cache_home.glob("*.pickle"))) == 1
+    warm = codec.Codec.from_dbc()  # from the cache
+    assert len(parses) == 1
+    assert sorted(warm.specs) == sorted(cold.specs) and len(cold.specs) >= 8
+    for name in cold.specs:
+        a, b = cold.spec(name), warm.spec(name)
+        assert (a.frame_id, a.message.length, a.cycle_time_ms, a.data_ids, a.crc_signal, a.counter_signal) == \
+            (b.frame_id, b.message.length, b.cycle_time_ms, b.data_ids, b.crc_signal, b.counter_signal)
+        assert (a.layout is None) == (b.layout is None)
+        assert [(s.name, s.start, s.length, s.scale, s.offset, s.minimum, s.maximum, s.is_signed, s.choices)
+                for s in a.message.signals] == [(s.name, s.start, s.length, s.scale, s.offset, s.minimum,
+                                                 s.maximum, s.is_signed, s.choices) for s in b.message.signals]
+    frames = _frames_of_every_message(cold)
+    assert all(decoded is not None and decoded[0] == name for name, (_, _, decoded) in frames.items())
+    assert sum(cold.spec(name).data_ids is not None for name in frames) >= 7  # E2E-protected messages among them
+    assert _frames_of_every_message(warm) == frames
+    assert warm.bitrate() == cold.bitrate() == 500_000
+
+
+def test_an_edited_dbc_is_a_new_entry_and_is_parsed(cache_home, tmp_path, monkeypatch):
+    original = pathlib.Path(codec.DEFAULT_DBC_PATH).read_bytes()
+    edited = original.replace(b'BA_ "Baudrate" 500000;', b'BA_ "Baudrate" 250000;')
+    assert edited != original
+    assert dbc_cache.entry_key(edited, ".dbc") != dbc_cache.entry_key(original, ".dbc")
+    assert dbc_cache.entry_key(original, ".kcd") != dbc_cache.entry_key(original, ".dbc")
+    path = tmp_path / "bench.dbc"
+    path.write_bytes(original)
+    assert codec.Codec.from_dbc(str(path)).bitrate() == 500_000
+    parses = _parses(monkeypatch)
+    path.write_bytes(edited)
+    assert codec.Codec.from_dbc(str(path)).bitrate() == 250_000
+    assert parses == [str(path)] and len(list(cache_home.glob("*.pickle"))) == 2
+    assert codec.Codec.from_dbc(str(path)).bitrate() == 250_000 and parses == [str(path)]  # now a hit
+
+
+@pytest.mark.parametrize("garbage", [b"", b"not a pickle", b"\x80\x05]\x94."], ids=["empty", "text", "a list"])
+def test_a_corrupt_entry_is_parsed_again_and_rewritten(cache_home, monkeypatch, garbage):
+    codec.load_database()
+    (entry,) = cache_home.glob("*.pickle")
+    entry.write_bytes(garbage)
+    parses = _parses(monkeypatch)
+    database = codec.load_database()
+    assert parses == [codec.DEFAULT_DBC_PATH]
+    assert database.get_message_by_name("PT_Speeds").frame_id == 0x100
+    assert dbc_cache.load(entry.stem) is not None  # rebuilt
+    codec.load_database()
+    assert len(parses) == 1
+
+
+def test_an_unwritable_cache_is_no_error(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the cache folder would be")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
+    parses = _parses(monkeypatch)
+    assert codec.load_database().get_message_by_name("TCU_TccCommand").frame_id == 0x200
+    assert codec.load_database() is not None and len(parses) == 2  # parsed each time: nothing is kept
+
+
+def test_a_bad_dbc_is_the_same_error_with_the_cache(cache_home, tmp_path):
+    missing = tmp_path / "missing.dbc"
+    with pytest.raises(ValueError, match="missing.dbc: DBC file not found"):
+        codec.load_database(str(missing))
+    broken = tmp_path / "broken.dbc"
+    broken.write_text("VERSION \"\"\nBO_ 256 Broken: 8 PLANT\n SG_ x : 0|8@1+ (1,0) [0|1] \"\" TCU\nthis is no DBC\n")
+    with pytest.raises(ValueError, match="broken.dbc: cannot load DBC"):
+        codec.load_database(str(broken))
+    assert not list(cache_home.glob("*.pickle"))  # nothing kept of a file that does not parse
