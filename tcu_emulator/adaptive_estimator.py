@@ -140,6 +140,8 @@ class AdaptiveEstimator:
         self._state = np.zeros(k.STATE_SIZE)
         self.pressure_bar = 0.0
         self.reset(0.0, 0.0)
+        # compiles the kernel (or loads it from numba's cache) now, not in the first cycle; on a scratch state
+        adaptive_step(self._phi, self._gv, self._gf, self._k, self._params, self._state.copy(), 0.0, 0.0, 0.0)
 
     def reset(self, slip_radps: float, pressure_bar: float = 0.0) -> None:
         """Start at slip ``slip_radps`` and the actuator model's steady state at ``pressure_bar``; kappa = 1."""
@@ -166,7 +168,8 @@ class AdaptiveEstimator:
 
     def step(self, slip_radps: float, v: float, f_radps2: float) -> float:
         """Advance over the period that just ended (inputs of the previous cycle); return P [bar] now."""
-        p = adaptive_step(self._phi, self._gv, self._gf, self._k, self._params, self._state, slip_radps, v, f_radps2)
+        p = adaptive_step(self._phi, self._gv, self._gf, self._k, self._params, self._state, float(slip_radps),
+                          float(v), float(f_radps2))
         self.pressure_bar = p
         return p
 

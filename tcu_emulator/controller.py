@@ -47,6 +47,8 @@ class SlipController:
         self.p = p
         self._params = controller_params(p)
         self._integral = np.zeros(1)
+        # compiles the kernel (or loads it from numba's cache) now, not in the first cycle
+        k.slip_controller_step(self._params, np.zeros(1), 0.0, 0.0, 0.0, 0.01, False)
 
     @property
     def integral_bar(self) -> float:
@@ -60,8 +62,8 @@ class SlipController:
              hold_integrator: bool = False) -> float:
         """``hold_integrator``: the actuator does not get the command (the slip does not answer it): the
         integrator keeps its value instead of winding up."""
-        return k.slip_controller_step(self._params, self._integral, target_slip_rpm, slip_rpm, feedforward_bar, dt_s,
-                                      bool(hold_integrator))
+        return k.slip_controller_step(self._params, self._integral, float(target_slip_rpm), float(slip_rpm),
+                                      float(feedforward_bar), float(dt_s), bool(hold_integrator))
 
 
 class PressureLoop:
@@ -73,6 +75,7 @@ class PressureLoop:
         self.p = p
         self._params = controller_params(p)
         self._integral = np.zeros(1)
+        k.pressure_loop_step(self._params, np.zeros(1), 0.0, 0.0, 0.01)  # compiles (or loads) the kernel now
 
     @property
     def integral_bar(self) -> float:
@@ -83,4 +86,4 @@ class PressureLoop:
         self._integral[0] = 0.0
 
     def step(self, demand_bar: float, estimate_bar: float, dt_s: float) -> float:
-        return k.pressure_loop_step(self._params, self._integral, demand_bar, estimate_bar, dt_s)
+        return k.pressure_loop_step(self._params, self._integral, float(demand_bar), float(estimate_bar), float(dt_s))

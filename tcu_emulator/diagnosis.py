@@ -69,10 +69,12 @@ class ActuatorMonitor:
                 self._bounds[gear - 1] = (1.0, b.constant_radps2, b.per_slip_per_s, b.per_pressure_radps2_per_bar)
         self._state = np.zeros(k.MONITOR_SIZE)
         self._state[k.M_CONFIRMED_AT] = self._state[k.M_FIRST_PENDING] = math.nan
+        # compiles the kernel (or loads it from numba's cache) now, not in the first cycle; on a scratch state
+        k.monitor_step(self._bounds, self._state.copy(), self.confirm_cycles, 0.0, 1, 0.0, 0.0, 0.0)
 
     def step(self, t_s: float, gear: int, w_radps2: float, slip_radps: float, pressure_bar: float) -> str:
-        return STATES[k.monitor_step(self._bounds, self._state, self.confirm_cycles, t_s, gear, w_radps2, slip_radps,
-                                     pressure_bar)]
+        return STATES[k.monitor_step(self._bounds, self._state, self.confirm_cycles, float(t_s), int(gear),
+                                     float(w_radps2), float(slip_radps), float(pressure_bar))]
 
     @property
     def state(self) -> str:

@@ -50,6 +50,8 @@ class DisturbanceKalman:
         self._d = float(design.d)
         self._state = np.zeros(STATE_SIZE)
         self.pressure_bar = 0.0
+        # compiles the kernel (or loads it from numba's cache) now, not in the first cycle; on a scratch state
+        kalman_step(self._phi, self._gamma, self._k, np.zeros(STATE_SIZE), self._d, 0.0, 0.0, 0.0)
 
     @property
     def x(self) -> list[float]:
@@ -71,7 +73,8 @@ class DisturbanceKalman:
         self.pressure_bar = float(pressure_bar)
 
     def step(self, slip_radps: float, v: float, f_radps2: float) -> float:
-        p = kalman_step(self._phi, self._gamma, self._k, self._state, self._d, slip_radps, v, f_radps2)
+        p = kalman_step(self._phi, self._gamma, self._k, self._state, self._d, float(slip_radps), float(v),
+                        float(f_radps2))
         self.pressure_bar = p
         return p
 

@@ -67,27 +67,32 @@ class DrivetrainModel:
                               cal.tire_radius_m, cal.damping_nms_per_rad, cal.clutch_gain_nm_per_bar), dtype=float)
         self._inertia = np.array(cal.vehicle_inertia_by_gear_kgm2, dtype=float)
         self._ratio = np.array(cal.overall_ratio_by_gear, dtype=float)
+        # compiles the kernels (or loads them from numba's cache) now, not in the first cycle
+        self.feedforward_pressure_bar(100.0, 90.0, 50.0, 10.0, 1)
+        self.known_slip_dynamics(100.0, 90.0, 50.0, 10.0, 1)
+        self.converter_torques(100.0, 90.0)
 
     def converter_torques(self, w_e_radps: float, w_t_radps: float) -> tuple[float, float]:
         """Impeller and turbine torque (N m) in drive; 0 when the engine does not drive the turbine."""
-        return kernels.converter_torques(self._sr, self._capacity, self._tr, w_e_radps, w_t_radps)
+        return kernels.converter_torques(self._sr, self._capacity, self._tr, float(w_e_radps), float(w_t_radps))
 
     def inertias(self, gear: int) -> tuple[float, float]:
         by_gear = self.cal.vehicle_inertia_by_gear_kgm2
         return self.cal.engine_inertia_kgm2, by_gear[min(max(gear, 1), len(by_gear)) - 1]
 
     def road_load_at_turbine_nm(self, vehicle_speed_mps: float, gear: int) -> float:
-        return kernels.road_load_at_turbine_nm(self._cal, self._ratio, vehicle_speed_mps, gear)
+        return kernels.road_load_at_turbine_nm(self._cal, self._ratio, float(vehicle_speed_mps), int(gear))
 
     def known_slip_dynamics(self, w_e_radps: float, w_t_radps: float, engine_torque_nm: float,
                             vehicle_speed_mps: float, gear: int) -> float:
         """f = (T_e - T_p)/I_e - (T_t - T_l/(r_t r_f))/I_v in rad/s^2 (T_e is the ECU estimate)."""
         return kernels.known_slip_dynamics(self._sr, self._capacity, self._tr, self._cal, self._inertia, self._ratio,
-                                           w_e_radps, w_t_radps, engine_torque_nm, vehicle_speed_mps, gear)
+                                           float(w_e_radps), float(w_t_radps), float(engine_torque_nm),
+                                           float(vehicle_speed_mps), int(gear))
 
     def feedforward_pressure_bar(self, w_e_radps: float, w_t_radps: float, engine_torque_nm: float,
                                  vehicle_speed_mps: float, gear: int) -> float:
         """Pressure that makes dy/dt = 0 at the current slip: k_c P = f / (1/I_e + 1/I_v) - c y."""
         return kernels.feedforward_pressure_bar(self._sr, self._capacity, self._tr, self._cal, self._inertia,
-                                                self._ratio, w_e_radps, w_t_radps, engine_torque_nm,
-                                                vehicle_speed_mps, gear)
+                                                self._ratio, float(w_e_radps), float(w_t_radps),
+                                                float(engine_torque_nm), float(vehicle_speed_mps), int(gear))

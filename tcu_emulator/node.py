@@ -91,9 +91,10 @@ class InverseStaticMap:
                 mono_d.append(d)
         self._p = np.array(mono_p)
         self._d = np.array(mono_d)
+        self.duty_pct(0.0)  # compiles the kernel (or loads it from numba's cache) now, not in the first cycle
 
     def duty_pct(self, pressure_bar: float) -> float:
-        return inverse_map_duty_pct(self._p, self._d, pressure_bar)
+        return inverse_map_duty_pct(self._p, self._d, float(pressure_bar))
 
 
 @dataclass

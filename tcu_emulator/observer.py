@@ -166,6 +166,9 @@ class RobustObserver:
         self._switching = eta > 0.0
         self._d = float(design.actuator.d)
         self.reset(0.0)
+        # compiles the kernel (or loads it from numba's cache) now, not in the first cycle; on a scratch state
+        robust_observer_step(self._const, self._state.copy(), self.substeps, self._linear, self._switching, self._d,
+                             0.0, 0.0, 0.0)
 
     # ------------------------------------------------------------------------------------------
     def reset(
@@ -214,6 +217,6 @@ class RobustObserver:
         slip_radps: y sampled now; v: the input commanded now [duty-%]; f_radps2: f sampled now.
         """
         p = robust_observer_step(self._const, self._state, self.substeps, self._linear, self._switching, self._d,
-                                 slip_radps, v, f_radps2)
+                                 float(slip_radps), float(v), float(f_radps2))
         self.pressure_bar = p
         return p

@@ -55,6 +55,11 @@ class PredictorBank:
         self._gain_ratio = np.ones(k) if gain_ratio is None else np.array(gain_ratio, dtype=float)
         self._i, self._w = 0, 0.0
         self.input_v = 0.0
+        # compiles the kernels (or loads them from numba's cache) now, not in the first cycle; on scratch states
+        bank_reset(self._a, self._b, self._order, self._poly, self._limits, self._state.copy(), self._play.copy(),
+                   self._v.copy(), self._gain_ratio, 0, 0.0, 0.0, False, 60.0)
+        bank_step(self._a, self._b, self._order, self._poly, self._limits, self._state.copy(), self._play.copy(),
+                  self._y.copy(), self._v.copy(), self._gain_ratio, 0, 0.0, 60.0)
 
     def set_weights(self, i: int, w: float) -> None:
         """Blend ``(1 - w)`` of point ``i`` with ``w`` of point ``i + 1`` (``w == 0``: point ``i`` alone)."""

@@ -86,3 +86,46 @@ def test_uncompiled_tcu_equals_reference_bitwise():
     assert out.returncode == 0, out.stderr[-2000:]
     lines = out.stdout.strip().splitlines()
     assert len(lines) == len(REFERENCE.CASES) and all(line.endswith(" equal") for line in lines), out.stdout
+
+
+def test_no_kernel_compiles_once_the_tcu_is_built():
+    """Every kernel compiles (or loads from numba's cache) when its object is built, with the argument types of the
+    run: no compile mid-run, one signature per kernel, also where a scenario or a decoded frame gives an int; and
+    ``python -m tcu_emulator.warm_kernels`` compiles exactly those signatures (run first here)."""
+    from numba.core import event as numba_event
+
+    from hil.core import tcu_assembly
+    from hil.core.config import load_bench_config, with_overrides
+    from hil.core.design_cache import cached_design_estimators
+    from hil.core.plant_assembly import build_plant_node
+    from hil.core.scenario import load_scenario
+    from hil.core.signal_log import SignalStore
+    from hil.engines.signal_codec import SignalChannel, SignalCodec
+    from tcc_can.codec import Codec
+    from tcc_can.enums import TccMode
+    from tcu_emulator.kernels import adaptive_step, control, drivetrain, kalman_step, observer_step, predictor
+    from tcu_emulator.warm_kernels import warm
+
+    warm()
+    cfg = with_overrides(load_bench_config(), {"controller": {"cascade": True}}, "test")
+    scenario = load_scenario("paper-combined")
+    channel, codec = SignalChannel(), SignalCodec(Codec.from_dbc())
+    tcu = tcu_assembly.build_tcu_node(cfg, scenario, channel.open(), codec, SignalStore(),
+                                      design=lambda c, model: cached_design_estimators(c, model))
+    plant = build_plant_node(cfg, scenario, channel.open(), codec)
+    plant.publish(0.0)
+    tcu.monitor.step(0.0, 3, 1, 2, 3)  # ints where floats are expected
+    tcu.controller.step(60, 70, 1, 0.01)
+    tcu.drivetrain.feedforward_pressure_bar(300, 280, 100, 20, 3.0)
+    with numba_event.install_recorder("numba:compile") as recorder:
+        for k in range(300):
+            tcu.cycle(k * 0.01)
+            plant.tick(k * 0.01)
+        for est in tcu.estimators:
+            est.step(10, 5, 3)  # ints
+    assert recorder.buffer == [] and tcu.estimating and tcu.mode == TccMode.SLIP_CONTROL  # estimating
+    kernels = [predictor.bank_step, predictor.bank_reset, observer_step.robust_observer_step, kalman_step.kalman_step,
+               adaptive_step.adaptive_step, control.slip_controller_step, control.pressure_loop_step,
+               control.monitor_step, control.inverse_map_duty_pct, drivetrain.feedforward_pressure_bar,
+               drivetrain.known_slip_dynamics]
+    assert [len(kernel.signatures) for kernel in kernels] == [1] * len(kernels)
