@@ -7,7 +7,7 @@ import can
 import numpy as np
 import pytest
 
-from hil.core.bus import LockstepChannel
+from hil.core.bus import LockstepChannel, received_copy
 from hil.core.config import load_bench_config
 from hil.core.scenario import load_scenario
 from hil.engines.lockstep import run_lockstep
@@ -59,6 +59,27 @@ def test_each_receiver_has_its_own_copy():
     got_b.channel = None  # the CAN log does this to the frames it logs
     assert got_c.data == bytearray(b"\x00\x01") and sent.data == bytearray(b"\x00\x01")
     assert got_c.channel == "ch-b" and got_b is not got_c
+
+
+@pytest.mark.parametrize("fields", [
+    {"arbitration_id": 0x100, "data": b"\x01\x02", "is_extended_id": False, "timestamp": 0.25, "is_rx": False},
+    {"arbitration_id": 0x1ABCDEF, "data": bytearray(64), "is_fd": True, "bitrate_switch": True,
+     "error_state_indicator": True, "channel": "can7", "timestamp": 1.5},
+    {"arbitration_id": 0x7FF, "is_remote_frame": True, "dlc": 4, "is_extended_id": False},
+    {"arbitration_id": 0, "is_error_frame": True, "data": b"\x00" * 8, "dlc": 8},
+    {"arbitration_id": 0x123, "data": b"\x05", "dlc": 3, "is_extended_id": False},  # a dlc that is not len(data)
+])
+def test_a_received_copy_is_can_message_built_from_the_frame(fields):
+    msg = can.Message(**fields)
+    copy = received_copy(msg, "ch-x")
+    want = can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id,
+                       is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
+                       is_error_frame=msg.is_error_frame, channel="ch-x", dlc=msg.dlc, data=bytearray(msg.data),
+                       is_fd=msg.is_fd, is_rx=True, bitrate_switch=msg.bitrate_switch,
+                       error_state_indicator=msg.error_state_indicator)
+    slots = [name for name in can.Message.__slots__ if name != "__weakref__"]  # a field python-can adds fails here
+    assert [(name, getattr(copy, name)) for name in slots] == [(name, getattr(want, name)) for name in slots]
+    assert type(copy.data) is bytearray and copy.data is not msg.data
 
 
 def test_filters_and_shutdown():
