@@ -20,8 +20,10 @@ None) and its codec uses cantools itself.
 """
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from types import CodeType
 
 from cantools.database.conversion import BaseConversion, IdentityConversion, LinearIntegerConversion
 
@@ -104,9 +106,16 @@ class FrameLayout:
 
 
 def _compile(source: str, name: str, namespace: dict) -> Callable:
-    code = compile(source, f"<frame_layout {name}>", "exec")
-    exec(code, namespace)  # noqa: S102 -- our own generated source, from the DBC's numbers only
+    """The function ``name`` that ``source`` defines, its globals ``namespace``."""
+    exec(_code_of(source), namespace)  # noqa: S102 -- our own generated source, from the DBC's numbers only
     return namespace[name]
+
+
+@functools.lru_cache(maxsize=1024)
+def _code_of(source: str) -> CodeType:
+    """``source`` compiled, once per process: compiling costs ~0.3 ms a message, every codec after the first
+    (a run builds its own) reuses the code (a pure function of the source; nothing else is kept)."""
+    return compile(source, "<frame_layout>", "exec")
 
 
 def _encoder_source(signals: tuple[SignalLayout, ...], length: int) -> str:
