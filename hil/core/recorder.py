@@ -219,26 +219,28 @@ class LoggedBus(can.BusABC):
     def __init__(self, bus: can.BusABC, log: can.Listener):
         self.bus = bus
         self.log = log
+        # the listener's own method where calling it is only that (can.Listener.__call__): one call less a frame
+        self._log_frame = log.on_message_received if type(log).__call__ is can.Listener.__call__ else log
         self.channel_info = f"{bus.channel_info} (logged)"
         super().__init__(channel=bus.channel_info)
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         self.bus.send(msg, timeout)
         msg.is_rx = False  # the node's own frame (python-can's buses copy what they deliver, marked Rx)
-        self.log(msg)
+        self._log_frame(msg)
 
     def recv(self, timeout: float | None = None) -> can.Message | None:
         if self.filters is not None:  # python-can's own loop applies them
             return super().recv(timeout)
         msg = self.bus.recv(timeout)  # the cycle path: no second timeout loop around the wrapped bus's
         if msg is not None:
-            self.log(msg)
+            self._log_frame(msg)
         return msg
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
         msg = self.bus.recv(timeout)
         if msg is not None:
-            self.log(msg)
+            self._log_frame(msg)
         return msg, True
 
     def shutdown(self) -> None:
