@@ -146,6 +146,26 @@ def _prepare(message) -> FrameSpec:
     return FrameSpec(message, data_ids, crc_signal, counter_signal, compile_layout(message))
 
 
+def standard_frame(frame_id: int, payload: bytes | bytearray, timestamp_s: float) -> can.Message:
+    """``can.Message(arbitration_id=frame_id, data=payload, is_extended_id=False, timestamp=timestamp_s)``, slot by
+    slot (``can.Message.__slots__``) rather than through ``__init__``'s keyword arguments: a bytearray payload
+    is the frame's data, anything else copied into one; dlc its length; every other field the default."""
+    msg = object.__new__(can.Message)  # can.Message has no __new__ of its own: a bare instance, slots unset
+    msg.timestamp = timestamp_s
+    msg.arbitration_id = frame_id
+    msg.is_extended_id = False
+    msg.is_remote_frame = False
+    msg.is_error_frame = False
+    msg.channel = None
+    msg.data = data = payload if isinstance(payload, bytearray) else bytearray(payload)
+    msg.dlc = len(data)
+    msg.is_fd = False
+    msg.is_rx = True
+    msg.bitrate_switch = False
+    msg.error_state_indicator = False
+    return msg
+
+
 class FrameSender:
     """Builds protected ``can.Message`` objects for one DBC message; keeps its alive counter."""
 
@@ -193,8 +213,7 @@ class FrameSender:
             payload = bytearray(self._encode(merged))
             e2e_p02_protect(payload, data_id_list, length=0, increment_counter=False)  # CRC into byte 0
             self.counter = (counter + 1) % COUNTER_MODULO
-        return can.Message(arbitration_id=self._frame_id, data=payload, is_extended_id=False,
-                           timestamp=timestamp_s)
+        return standard_frame(self._frame_id, payload, timestamp_s)
 
     def send(self, bus: can.BusABC, values: dict[str, float], timestamp_s: float) -> int:
         """Build the frame (timestamp ``timestamp_s``, s) and send it on ``bus``; returns 1, the frames handed

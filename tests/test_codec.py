@@ -6,7 +6,15 @@ from cantools.autosar.end_to_end import check_profile2_crc
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tcc_can.codec import DEFAULT_DBC_PATH, REJECT_COUNTER_REPEAT, REJECT_CRC, REJECT_DLC, REJECT_SEQUENCE, Codec
+from tcc_can.codec import (
+    DEFAULT_DBC_PATH,
+    REJECT_COUNTER_REPEAT,
+    REJECT_CRC,
+    REJECT_DLC,
+    REJECT_SEQUENCE,
+    Codec,
+    standard_frame,
+)
 
 CODEC = Codec.from_dbc()
 DB = cantools.database.load_file(DEFAULT_DBC_PATH)
@@ -112,3 +120,14 @@ def test_out_of_range_and_nan_values_are_clamped_not_fatal():
     assert values["PressurePred"] == 0.0
     assert values["PressureLuen"] == pytest.approx(-32.768)
     assert sender.saturated == 3
+
+
+@pytest.mark.parametrize("payload", [bytearray(b"\x01\x02\x03"), b"\x04\x05", bytearray(), bytes(8)])
+def test_a_sent_frame_is_can_message_of_its_id_data_and_time(payload):
+    frame = standard_frame(0x123, payload, 1.25)
+    want = can.Message(arbitration_id=0x123, data=payload, is_extended_id=False, timestamp=1.25)
+    slots = [name for name in can.Message.__slots__ if name != "__weakref__"]  # a field python-can adds fails here
+    assert [(name, getattr(frame, name)) for name in slots] == [(name, getattr(want, name)) for name in slots]
+    assert type(frame.data) is bytearray and (frame.data is payload) == isinstance(payload, bytearray)
+    built = Codec.from_dbc().sender("PT_Speeds").build({"SlipSpeed": 12.5}, 0.5)
+    assert built.timestamp == 0.5 and built.dlc == 8 and not built.is_extended_id and built.is_rx
