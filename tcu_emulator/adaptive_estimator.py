@@ -137,6 +137,8 @@ class AdaptiveEstimator:
         params[k.P_MU_SHARE] = design.mu_share
         params[k.P_GAIN_ERROR_THRESHOLD] = design.gain_error_threshold
         self._params = params
+        self._steady = np.array((design.static_gain_bar_per_pct, design.d, design.x3_per_x2_per_s, design.x3_per_v),
+                                dtype=float)  # adaptive_step's R_* layout
         self._state = np.zeros(k.STATE_SIZE)
         self.pressure_bar = 0.0
         self.reset(0.0, 0.0)
@@ -145,21 +147,8 @@ class AdaptiveEstimator:
 
     def reset(self, slip_radps: float, pressure_bar: float = 0.0) -> None:
         """Start at slip ``slip_radps`` and the actuator model's steady state at ``pressure_bar``; kappa = 1."""
-        d = self.design
-        v_ss = pressure_bar / d.static_gain_bar_per_pct if d.static_gain_bar_per_pct != 0.0 else 0.0
-        x2 = pressure_bar - d.d * v_ss
-        x3 = d.x3_per_x2_per_s * x2 - d.x3_per_v * v_ss
-        st = self._state
-        st[:] = 0.0
-        # the filter, in torque-equivalent pressure (theta = 1 here), and the actuator model run open loop (P_m)
-        st[k.S_Y], st[k.S_X2], st[k.S_X3], st[k.S_DELTA] = float(slip_radps), x2, x3, 0.0
-        st[k.S_M2], st[k.S_M3] = x2, x3
-        st[k.S_V] = v_ss
-        st[k.S_KAPPA] = st[k.S_THETA] = st[k.S_THETA_V] = 1.0
-        st[k.S_RLS0], st[k.S_RLS1] = 1.0, 0.0  # [kappa, bias / beta (bar)]
-        st[k.S_C00], st[k.S_C11] = 1.0, 1.0
-        st[k.S_STATUS] = AdaptiveStatus.INIT
-        st[k.S_PRESSURE] = self.pressure_bar = float(pressure_bar)
+        k.adaptive_reset(self._steady, self._state, float(slip_radps), float(pressure_bar))
+        self.pressure_bar = float(pressure_bar)
 
     def adopt_state(self, other: AdaptiveEstimator) -> None:
         """Continue from ``other`` (the design of another gear: the same actuator model)."""

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tcu_emulator.kernels.kalman_step import STATE_SIZE, kalman_step
+from tcu_emulator.kernels.kalman_step import STATE_SIZE, kalman_reset, kalman_step
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,7 @@ class DisturbanceKalman:
         self.pressure_bar = 0.0
         # compiles the kernel (or loads it from numba's cache) now, not in the first cycle; on a scratch state
         kalman_step(self._phi, self._gamma, self._k, np.zeros(STATE_SIZE), self._d, 0.0, 0.0, 0.0)
+        kalman_reset(self._phi, self._gamma, self._d, np.zeros(STATE_SIZE), 0.0, 0.0)
 
     @property
     def x(self) -> list[float]:
@@ -61,15 +62,7 @@ class DisturbanceKalman:
     def reset(self, slip_radps: float, pressure_bar: float = 0.0) -> None:
         """Slip ``slip_radps``, the actuator in its steady state at ``pressure_bar`` (the input that holds it
         held), no disturbance; the first step takes the slip-row term ``f`` of its own cycle."""
-        phi, gamma = self.design.phi, self.design.gamma
-        # steady state of the actuator block per unit v: (I - phi_23) x_23 = gamma_23,v
-        a11, a12, a21, a22 = 1.0 - phi[1][1], -phi[1][2], -phi[2][1], 1.0 - phi[2][2]
-        det = a11 * a22 - a12 * a21
-        x2_per_v = (gamma[1][0] * a22 - a12 * gamma[2][0]) / det
-        x3_per_v = (a11 * gamma[2][0] - a21 * gamma[1][0]) / det
-        gain = x2_per_v + self.design.d
-        v = pressure_bar / gain if gain != 0.0 else 0.0
-        self._state[:] = (float(slip_radps), x2_per_v * v, x3_per_v * v, 0.0, v, 0.0, 0.0)
+        kalman_reset(self._phi, self._gamma, self._d, self._state, float(slip_radps), float(pressure_bar))
         self.pressure_bar = float(pressure_bar)
 
     def step(self, slip_radps: float, v: float, f_radps2: float) -> float:

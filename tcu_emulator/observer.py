@@ -45,15 +45,12 @@ import math
 import numpy as np
 
 from tcu_emulator.kernels.observer_step import (
-    F_PREV,
-    HAVE_F,
     INNOVATION,
     STATE_SIZE,
-    V_PREV,
     X1,
     X2,
     X3,
-    Y_PREV,
+    robust_observer_reset,
     robust_observer_step,
 )
 from tcu_emulator.linalg import expm
@@ -165,10 +162,13 @@ class RobustObserver:
         self._linear = hold == "linear"
         self._switching = eta > 0.0
         self._d = float(design.actuator.d)
+        act = design.actuator
+        self._actuator = np.array((act.a1, act.a2, act.b1, act.b2, act.d), dtype=float)  # observer_step's A_* layout
         self.reset(0.0)
         # compiles the kernel (or loads it from numba's cache) now, not in the first cycle; on a scratch state
         robust_observer_step(self._const, self._state.copy(), self.substeps, self._linear, self._switching, self._d,
                              0.0, 0.0, 0.0)
+        robust_observer_reset(self._actuator, self._state.copy(), 0.0, 0.0, 0.0, False, 0.0, False)
 
     # ------------------------------------------------------------------------------------------
     def reset(
@@ -180,19 +180,9 @@ class RobustObserver:
         ``v``: the input held until the next ``step`` (default v_ss). The next ``step`` interpolates
         the slip from ``slip_radps``.
         """
-        act = self.design.actuator
-        gain = act.b2 / act.a2 + act.d if act.a2 != 0.0 else 0.0
-        v_ss = pressure_bar / gain if gain != 0.0 else 0.0
-        x2 = float(pressure_bar - act.d * v_ss)
-        st = self._state
-        st[X1] = float(slip_radps)
-        st[X2] = x2
-        st[X3] = float(act.a1 * x2 - act.b1 * v_ss) if x3 is None else float(x3)
-        st[V_PREV] = float(v_ss if v is None else v)
-        st[Y_PREV] = float(slip_radps)
-        st[F_PREV] = 0.0
-        st[HAVE_F] = 0.0
-        st[INNOVATION] = 0.0
+        robust_observer_reset(self._actuator, self._state, float(slip_radps), float(pressure_bar),
+                              0.0 if x3 is None else float(x3), x3 is not None, 0.0 if v is None else float(v),
+                              v is not None)
         self.pressure_bar = float(pressure_bar)
 
     def adopt_state(self, other: RobustObserver) -> None:

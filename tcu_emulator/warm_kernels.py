@@ -28,8 +28,12 @@ def warm() -> None:
     predictor.bank_step(a, b, order, poly, limits, state, play, y, v, one, 0, 0.0, 65.0)
     observer_step.robust_observer_step(np.zeros(30), np.zeros(observer_step.STATE_SIZE), 8, True, True, 0.0,
                                        1.0, 2.0, 3.0)
+    observer_step.robust_observer_reset(np.ones(5), np.zeros(observer_step.STATE_SIZE), 1.0, 2.0, 0.0, False, 0.0,
+                                        False)
     kalman_step.kalman_step(np.eye(4), np.zeros((4, 2)), np.zeros(4), np.zeros(kalman_step.STATE_SIZE), 0.0,
                             1.0, 2.0, 3.0)
+    kalman_step.kalman_reset(np.zeros((4, 4)), np.zeros((4, 2)), 0.0, np.zeros(kalman_step.STATE_SIZE), 1.0, 2.0)
+    adaptive_step.adaptive_reset(np.ones(4), np.zeros(adaptive_step.STATE_SIZE), 1.0, 2.0)
     params = np.ones(adaptive_step.PARAMS_SIZE)
     adaptive = np.zeros(adaptive_step.STATE_SIZE)
     adaptive[adaptive_step.S_THETA] = adaptive[adaptive_step.S_THETA_V] = adaptive[adaptive_step.S_KAPPA] = 1.0

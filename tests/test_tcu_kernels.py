@@ -124,8 +124,9 @@ def test_no_kernel_compiles_once_the_tcu_is_built():
         for est in tcu.estimators:
             est.step(10, 5, 3)  # ints
     assert recorder.buffer == [] and tcu.estimating and tcu.mode == TccMode.SLIP_CONTROL  # estimating
-    kernels = [predictor.bank_step, predictor.bank_reset, observer_step.robust_observer_step, kalman_step.kalman_step,
-               adaptive_step.adaptive_step, control.slip_controller_step, control.pressure_loop_step,
+    kernels = [predictor.bank_step, predictor.bank_reset, observer_step.robust_observer_step,
+               observer_step.robust_observer_reset, kalman_step.kalman_step, kalman_step.kalman_reset,
+               adaptive_step.adaptive_step, adaptive_step.adaptive_reset, control.slip_controller_step, control.pressure_loop_step,
                control.monitor_step, control.inverse_map_duty_pct, drivetrain.feedforward_pressure_bar,
                drivetrain.known_slip_dynamics]
     assert [len(kernel.signatures) for kernel in kernels] == [1] * len(kernels)

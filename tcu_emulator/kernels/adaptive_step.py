@@ -141,3 +141,34 @@ def adaptive_step(phi, gamma_v, gamma_f, gain, params, st, slip_radps, v, f_radp
     st[S_V] = v
     st[S_PRESSURE] = pressure
     return pressure
+
+
+# the design's steady-state constants as the reset takes them
+R_STATIC_GAIN, R_D, R_X3_PER_X2, R_X3_PER_V = range(4)
+
+
+@njit(cache=True)
+def adaptive_reset(steady, st, slip_radps, pressure_bar):
+    """Start at slip ``slip_radps`` and the actuator model's steady state at ``pressure_bar``; kappa = 1, the
+    regression and its filters cleared."""
+    gain = steady[R_STATIC_GAIN]
+    v_ss = pressure_bar / gain if gain != 0.0 else 0.0
+    x2 = pressure_bar - steady[R_D] * v_ss
+    x3 = steady[R_X3_PER_X2] * x2 - steady[R_X3_PER_V] * v_ss
+    for i in range(STATE_SIZE):
+        st[i] = 0.0
+    # the filter, in torque-equivalent pressure (theta = 1 here), and the actuator model run open loop (P_m)
+    st[S_Y] = slip_radps
+    st[S_X2] = x2
+    st[S_X3] = x3
+    st[S_M2] = x2
+    st[S_M3] = x3
+    st[S_V] = v_ss
+    st[S_KAPPA] = 1.0
+    st[S_THETA] = 1.0
+    st[S_THETA_V] = 1.0
+    st[S_RLS0] = 1.0  # [kappa, bias / beta (bar)]
+    st[S_C00] = 1.0
+    st[S_C11] = 1.0
+    st[S_STATUS] = INIT
+    st[S_PRESSURE] = pressure_bar

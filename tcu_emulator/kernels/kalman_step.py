@@ -34,3 +34,26 @@ def kalman_step(phi, gamma, gain, state, d, slip_radps, v, f_radps2):
     state[F_HELD] = f_radps2
     state[HAVE_F] = 1.0
     return state[1] + d * v
+
+
+@njit(cache=True)
+def kalman_reset(phi, gamma, d, state, slip_radps, pressure_bar):
+    """Slip ``slip_radps``, the actuator in its steady state at ``pressure_bar`` (the input that holds it held), no
+    disturbance; the first step takes the slip-row term ``f`` of its own cycle."""
+    # steady state of the actuator block per unit v: (I - phi_23) x_23 = gamma_23,v
+    a11 = 1.0 - phi[1, 1]
+    a12 = -phi[1, 2]
+    a21 = -phi[2, 1]
+    a22 = 1.0 - phi[2, 2]
+    det = a11 * a22 - a12 * a21
+    x2_per_v = (gamma[1, 0] * a22 - a12 * gamma[2, 0]) / det
+    x3_per_v = (a11 * gamma[2, 0] - a21 * gamma[1, 0]) / det
+    gain = x2_per_v + d
+    v = pressure_bar / gain if gain != 0.0 else 0.0
+    state[0] = slip_radps
+    state[1] = x2_per_v * v
+    state[2] = x3_per_v * v
+    state[3] = 0.0
+    state[V_HELD] = v
+    state[F_HELD] = 0.0
+    state[HAVE_F] = 0.0

@@ -102,3 +102,26 @@ def robust_observer_step(const, state, n_sub, linear, switching, d, slip_radps, 
     state[V_PREV] = v
     state[INNOVATION] = y1 - x1
     return x2 + d * v
+
+
+# the identified actuator as the observer's reset takes it: G(s) = (b1 s + b2) / (s^2 + a1 s + a2) + d
+A_A1, A_A2, A_B1, A_B2, A_D = range(5)
+
+
+@njit(cache=True)
+def robust_observer_reset(actuator, state, slip_radps, pressure_bar, x3, has_x3, v, has_v):
+    """x1 = slip, the actuator states in the model's steady state at ``pressure_bar``: v_ss = P/G(0),
+    x2 = P - d v_ss, x3 = a1 x2 - b1 v_ss (``x3`` where ``has_x3``); the held input v_ss (``v`` where ``has_v``)."""
+    a2 = actuator[A_A2]
+    d = actuator[A_D]
+    gain = actuator[A_B2] / a2 + d if a2 != 0.0 else 0.0
+    v_ss = pressure_bar / gain if gain != 0.0 else 0.0
+    x2 = pressure_bar - d * v_ss
+    state[X1] = slip_radps
+    state[X2] = x2
+    state[X3] = actuator[A_A1] * x2 - actuator[A_B1] * v_ss if not has_x3 else x3
+    state[V_PREV] = v_ss if not has_v else v
+    state[Y_PREV] = slip_radps
+    state[F_PREV] = 0.0
+    state[HAVE_F] = 0.0
+    state[INNOVATION] = 0.0
