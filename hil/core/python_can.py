@@ -2,7 +2,7 @@
 
 ``import can`` imports ``can.io.mf4``, which imports asammdf (the ``mf4`` extra) and with it pandas and
 canmatrix: 0.35 s of every start of every ``hil`` process where the extra is installed (measured on the
-2-core machine idle: ``import can`` 0.39 s with asammdf, 0.06 s without), for one log format that few runs
+2-core machine idle: ``import can`` 0.34-0.39 s with asammdf, 0.06 s without), for one log format that few runs
 write (``--log-format mf4``, an ``.mf4`` replay).
 
 Importing this module imports python-can with asammdf hidden, so ``can.io.mf4`` comes up as python-can
@@ -51,8 +51,11 @@ def import_can_deferring_mf4() -> bool:
         importlib.import_module("can")
     finally:
         sys.meta_path.remove(hidden)
-    mf4 = sys.modules[CAN_MF4_MODULE]
-    if getattr(mf4, DEFERRED_PACKAGE, None) is not None:  # another python-can layout: it has asammdf, fine
+    mf4 = sys.modules.get(CAN_MF4_MODULE)
+    if mf4 is None or getattr(mf4, DEFERRED_PACKAGE, None) is not None:
+        return False  # this python-can did not import its MF4 module at start, or has asammdf anyway
+    if not all(isinstance(getattr(mf4, name, None), type) for name in MF4_CLASSES):
+        importlib.reload(mf4)  # a layout this module does not know: asammdf imported now, as python-can does
         return False
     _complete_on_first_use(mf4)
     return True
