@@ -6,9 +6,11 @@ measurement file (decoded channels and ``signals.csv``) is made from them at the
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
+import re
 from collections.abc import Sequence
 
 import can
@@ -249,12 +251,51 @@ class LoggedBus(can.BusABC):
 
 
 def read_signals_csv(path: str) -> dict[str, np.ndarray]:
+    """``signals.csv`` (or any CSV of a header and numbers) by column name, a float per row, an empty field NaN.
+
+    A file of plain numbers (what ``signal_log.CsvSignalSink`` writes: no quotes, every row as long as the
+    header) is parsed by numpy's C reader (``_numeric_table``: ~2x faster, its floats Python's ``float()``
+    of each field, bit for bit); any other goes through ``csv.reader`` and ``float()`` field by field
+    (``_rows_table``), the answer or the error that reader gives."""
     with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.reader(fh)
-        header = next(reader)
-        data = [[float(x) if x != "" else math.nan for x in row] for row in reader]
-    arr = np.asarray(data, dtype=float).reshape(-1, len(header))
+        text = fh.read()
+    table = _numeric_table(text)
+    header, arr = table if table is not None else _rows_table(text)
     return {name: arr[:, i] for i, name in enumerate(header)}
+
+
+# what _numeric_table parses itself: digits, signs, dots, exponents, nan and inf, separators (after CRLF -> LF)
+_PLAIN_NUMBERS = re.compile(r"[0-9eE.,+\-nNaAiIfF\n]*")
+
+
+def _rows_table(text: str) -> tuple[list[str], np.ndarray]:
+    reader = csv.reader(io.StringIO(text, newline=""))
+    header = next(reader)
+    data = [[float(x) if x != "" else math.nan for x in row] for row in reader]
+    return header, np.asarray(data, dtype=float).reshape(-1, len(header))
+
+
+def _numeric_table(text: str) -> tuple[list[str], np.ndarray] | None:
+    """``(header, rows x columns)`` of a CSV of plain numbers with at least two columns and one row, every row
+    as long as the header; None for anything else (quotes, blank lines, other characters, ragged rows)."""
+    header_line, _, body = text.partition("\n")
+    header_line = header_line[:-1] if header_line.endswith("\r") else header_line
+    body = body.replace("\r\n", "\n")
+    body = body[:-1] if body.endswith("\n") else body
+    header = header_line.split(",")
+    if '"' in header_line or "\r" in header_line or len(header) < 2 or not body or "\n\n" in body \
+            or not _PLAIN_NUMBERS.fullmatch(body):
+        return None
+    lines = body.split("\n")
+    if any(line.count(",") != len(header) - 1 for line in lines):
+        return None
+    # an empty field (between two commas, first or last on its line) reads as NaN: ",," twice covers a run
+    body = f"\n{body}\n".replace(",,", ",nan,").replace(",,", ",nan,").replace("\n,", "\nnan,").replace(",\n", ",nan\n")
+    try:
+        arr = np.loadtxt(body[1:-1].split("\n"), delimiter=",", comments=None, dtype=float, ndmin=2)
+    except ValueError:  # a field that is no number: csv.reader and float() say which
+        return None
+    return (header, arr) if arr.shape == (len(lines), len(header)) else None
 
 
 def frame_statistics(tx: int, receive_stats: list, saturated: int = 0) -> dict:
