@@ -9,6 +9,7 @@ import csv
 import io
 import json
 import math
+import operator
 import os
 import re
 from collections.abc import Sequence
@@ -30,6 +31,7 @@ FLUSH_EVERY_S = 1.0  # the CAN log reaches the file at least once a second of fr
 # sent (by up to a cycle, 10 ms, plus a stall); a python-can-remote server's threads stamp and deliver the
 # frames of two senders in either order (by up to the interpreter's 5 ms thread switch)
 REORDER_WINDOW_S = 0.1
+_TIMESTAMP = operator.attrgetter("timestamp")  # a frame's time (s), the CAN log's sort key
 
 
 def parse_log_formats(text: str) -> tuple[str, ...]:
@@ -88,10 +90,6 @@ class DurableBLFWriter(can.BLFWriter):
         self._write_header(end)
         self.file.seek(end)
         self.file.flush()  # to the operating system: what a killed process wrote stays
-
-
-def _timestamp(msg: can.Message) -> float:
-    return msg.timestamp
 
 
 class CanLog(can.Listener):
@@ -159,7 +157,7 @@ class CanLog(can.Listener):
         pending = self._pending
         if not pending:
             return
-        pending.sort(key=_timestamp)
+        pending.sort(key=_TIMESTAMP)
         n = 0
         while n < len(pending) and pending[n].timestamp <= up_to_s:
             n += 1
