@@ -65,9 +65,10 @@ class BatchResult:
     """A vehicle's run: its ``summary`` (summary.json's keys, ``mode`` "batch") and ``signals`` (the TCU's log by
     ``signals.csv`` column name, one value per cycle)."""
 
-    def __init__(self, summary: dict, signals: dict[str, np.ndarray]):
+    def __init__(self, summary: dict, signals: dict[str, np.ndarray], engine_used: str = "python"):
         self.summary = summary
         self.signals = signals
+        self.engine_used = engine_used  # python: the nodes' objects; compiled: hil.engines.fleet's kernel
 
 
 class BatchEngine:
