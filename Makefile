@@ -18,8 +18,7 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -c constraints.txt -e '.[$(EXTRAS)]'
-	$(BIN)/python -m plant_sim.warm_kernels  # compile the numba kernels into their on-disk cache now
-	$(BIN)/python -m tcu_emulator.warm_kernels
+	$(BIN)/python -m hil.engines.warm_kernels  # compile the numba kernels into their on-disk cache now
 	touch $@
 
 hil: venv

@@ -34,12 +34,26 @@ class DurationHistogramUs:
         if duration_us > self.max_us:
             self.max_us = duration_us
 
+    def add_many(self, durations_us: np.ndarray) -> None:
+        """Count every duration of an array (µs), as ``add`` one by one would."""
+        durations = np.asarray(durations_us, dtype=float)
+        if durations.size == 0:
+            return
+        if not np.isfinite(durations).all():
+            raise ValueError("durations must be finite")
+        top = len(self._counts) - 1
+        bins = np.clip(np.rint(durations), 0, top).astype(np.int64)  # rint: round half to even, as round()
+        self._counts += np.bincount(bins, minlength=top + 1)
+        self.count += int(durations.size)
+        self.max_us = max(self.max_us, float(durations.max()))
+
     def quantile_us(self, q: float) -> float:
         """Nearest-rank quantile (rank ``round(q * (n - 1))`` of the sorted samples), to 1 µs."""
-        if self.count == 0:
-            return 0.0
+        return self._quantile_us(q, np.cumsum(self._counts)) if self.count else 0.0
+
+    def _quantile_us(self, q: float, cumulative: np.ndarray) -> float:
         rank = min(self.count - 1, int(round(q * (self.count - 1))))
-        index = int(np.searchsorted(np.cumsum(self._counts), rank + 1))
+        index = int(np.searchsorted(cumulative, rank + 1))
         if index >= len(self._counts) - 1:  # in the overflow bin: the exact maximum is the honest figure
             return self.max_us
         return min(float(index), self.max_us)
@@ -48,5 +62,6 @@ class DurationHistogramUs:
         """``{"p50", "p99", "max"}`` in µs (zeros when empty)."""
         if self.count == 0:
             return {"p50": 0.0, "p99": 0.0, "max": 0.0}
-        return {"p50": round(self.quantile_us(0.5), 1), "p99": round(self.quantile_us(0.99), 1),
+        cumulative = np.cumsum(self._counts)
+        return {"p50": round(self._quantile_us(0.5, cumulative), 1), "p99": round(self._quantile_us(0.99, cumulative), 1),
                 "max": round(self.max_us, 1)}

@@ -151,6 +151,7 @@ def test_hil_study_montecarlo_gives_the_same_draws_on_either_engine(tmp_path):
     lock = json.loads((tmp_path / "lock" / "montecarlo.json").read_text())
     assert (batch["engine"], lock["engine"]) == ("batch", "lockstep") and code_batch == code_lock
     assert batch["runs"] == lock["runs"] and batch["summary"] == lock["summary"] and len(batch["runs"]) == 3
+    assert (batch["engines_used"], lock["engines_used"]) == ({"compiled": 3}, {"lockstep": 3})  # hil.engines.fleet
 
 
 def test_hil_study_montecarlo_refuses_a_scenario_with_faults_unless_lockstep(tmp_path, capsys):

@@ -100,3 +100,24 @@ def test_uncompiled_kernel_equals_the_python_nodes():
                          timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip().splitlines()[-1] == "equal", out.stdout
+
+
+def test_profile_values_equal_the_profile_called_at_each_time():
+    from hil.core.scenario import Profile
+
+    times = np.concatenate(([-1.0, 0.0, 4.0, 4.005, 4.01, 20.0, 25.0], np.arange(0.0, 21.0, 0.01)))
+    for points in (((0.0, 60),), ((0, 60), (4, 60), (4.01, 40), (8, 40.5)), ((1.0, 2.0), (1.0, 3.0), (2.0, -1.0))):
+        profile = Profile(points)
+        np.testing.assert_array_equal(profile.values(times), [profile(t) for t in times.tolist()])
+
+
+def test_histogram_add_many_equals_adding_one_by_one():
+    from tcu_emulator.duration_histogram import DurationHistogramUs
+
+    samples = np.concatenate((np.random.default_rng(5).normal(10_000.0, 300.0, 5000), [0.5, 1.5, 2.5, -3.0, 4e5]))
+    one, many = DurationHistogramUs(), DurationHistogramUs()
+    for value in samples.tolist():
+        one.add(value)
+    many.add_many(samples)
+    assert many.statistics() == one.statistics() and many.count == one.count
+    np.testing.assert_array_equal(many._counts, one._counts)

@@ -40,7 +40,8 @@ from hil.core.extras import available, plot_skipped
 from hil.core.faults import check_faults
 from hil.core.plant_assembly import scenario_plant_params
 from hil.core.scenario import duration_problem, load_scenario
-from hil.engines.batch import BATCH_ENGINE, ENGINES, BatchEngine, batch_problem, vehicle_chunks
+from hil.engines.batch import BATCH_ENGINE, ENGINES, batch_problem, vehicle_chunks
+from hil.engines.fleet import FleetEngine
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
 from hil.studies.paper import estimator_metrics
@@ -120,8 +121,9 @@ def run_job(args: tuple) -> dict:
 
 
 def run_jobs_batch(chunk: list) -> list[dict]:
-    """A chunk of the batch's runs on the batch engine, one after the other (top level: it is pickled)."""
-    engine, out = BatchEngine(), []
+    """A chunk of the batch's runs on the batch engine (compiled where ``hil.engines.fleet`` takes the run), one
+    after the other (top level: it is pickled)."""
+    engine, out = FleetEngine(), []
     for config_path, plan_path, job, _ in chunk:
         cfg, scenario = _prepare(config_path, plan_path, job)
         out.append(_run_record(job, scenario, engine.run(cfg, scenario).summary))

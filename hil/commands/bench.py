@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import Counter
 
 import can
 
@@ -83,10 +84,10 @@ def bench_batch(cfg, config_path: str | None, draws: int, duration_s: float) -> 
     pool (CPU count), from the pool's start to the last car's figures."""
     jobs = montecarlo_jobs(cfg, config_path, BATCH_SCENARIO, duration_s, draws, seed=1)
     start = time.perf_counter()
-    _, workers = montecarlo_draws(jobs, BATCH_ENGINE, None, progress=False)
+    records, workers = montecarlo_draws(jobs, BATCH_ENGINE, None, progress=False)
     wall_s = time.perf_counter() - start
     return {"scenario": BATCH_SCENARIO, "engine": BATCH_ENGINE, "draws": draws, "sim_s_each": duration_s,
-            "workers": workers,
+            "workers": workers, "engines_used": dict(Counter(r["engine_used"] for r in records)),
             "wall_s": wall_s, "vehicle_s_per_s": draws * duration_s / wall_s}
 
 

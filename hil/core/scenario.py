@@ -19,6 +19,8 @@ import math
 import os
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from hil.core.bench_control import controls_from_list
 from hil.core.checks import checks_from_list
 from hil.core.config_loader import SCENARIO_DIR, ConfigError, build, read_yaml
@@ -43,6 +45,20 @@ class Profile:
         i = bisect.bisect_right(t, t_s)
         f = (t_s - t[i - 1]) / (t[i] - t[i - 1])
         return v[i - 1] + f * (v[i] - v[i - 1])
+
+    def values(self, t_s: np.ndarray) -> np.ndarray:
+        """The profile at every time of ``t_s`` (s), the same float operations as calling it at each."""
+        t_s = np.asarray(t_s, dtype=float)
+        t, v = np.asarray(self.t, dtype=float), np.asarray(self.v, dtype=float)
+        i = np.clip(np.searchsorted(t, t_s, side="right"), 1, max(1, len(t) - 1))  # bisect_right
+        if len(t) == 1:
+            return np.full(t_s.shape, v[0])
+        with np.errstate(divide="ignore", invalid="ignore"):  # at the ends (overwritten below) and at steps
+            f = (t_s - t[i - 1]) / (t[i] - t[i - 1])
+            out = v[i - 1] + f * (v[i] - v[i - 1])
+        out[t_s >= t[-1]] = v[-1]
+        out[t_s <= t[0]] = v[0]  # the first test wins, as in __call__
+        return out
 
 
 # physical range of each profile's values: a throttle pedal's travel; a road's grade (the steepest public

@@ -267,12 +267,9 @@ class FleetEngine:
         for k in range(n_cycles):  # the scheduler's due times, accumulated as SimClock and PeriodicScheduler do
             times[k] = t
             t += period
-        environment = [plant_node.environment(tk) for tk in times.tolist()]
-        throttle = np.array([e[0] for e in environment], dtype=float)
-        grade = np.array([e[1] for e in environment], dtype=float)
-        brake = np.array([e[3] for e in environment], dtype=float)
-        if any(e[2] != scenario.gear for e in environment):
-            return None
+        # the environment of a scenario without a driver (plant_assembly.build_plant_node): its profiles, no brake
+        throttle, grade = scenario.throttle().values(times), scenario.grade().values(times)
+        brake = np.zeros(n_cycles)
         engine = plant.parts.engine
         a = engine.p.estimate_random_nm
         uniform = engine._rng.uniform  # the engine's own stream (random.Random), one draw per publish
@@ -307,7 +304,7 @@ class FleetEngine:
         mon_state = pack.monitor_state.copy()
         actuator = plant.actuator
         parts = plant.parts
-        target = np.array([pack.target(tk) for tk in times.tolist()], dtype=float)
+        target = pack.target.values(times)
         log = np.empty((n_cycles, vk.FIELDS))
         counters = np.zeros(vk.COUNTERS, dtype=np.int64)
         floats = np.zeros(4)
@@ -344,8 +341,7 @@ class FleetEngine:
     @staticmethod
     def _facts(scenario, pack: _TcuPack, counters, mon_state, times, n_cycles: int, plant, period: float) -> RunFacts:
         histogram = DurationHistogramUs()
-        for period_us in (np.diff(times) * 1e6).tolist():  # start-to-start on the simulated clock
-            histogram.add(period_us)
+        histogram.add_many(np.diff(times) * 1e6)  # start-to-start on the simulated clock
         e2e_messages = {}
         for m, name in enumerate((messages.SPEEDS, messages.ENGINE_TORQUE)):
             e2e_messages[name] = {"cycles_by_state": {state: int(counters[vk.K_CYCLES_NODATA + 4 * m + j])

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import sys
+from collections import Counter
 
 import numpy as np
 
@@ -23,7 +24,8 @@ from hil.core.config import ConfigError, load_bench_config
 from hil.core.extras import available, plot_skipped
 from hil.core.progress import Progress
 from hil.core.scenario import load_scenario
-from hil.engines.batch import BATCH_ENGINE, LOCKSTEP_ENGINE, BatchEngine, batch_problem, vehicle_chunks
+from hil.engines.batch import BATCH_ENGINE, LOCKSTEP_ENGINE, batch_problem, vehicle_chunks
+from hil.engines.fleet import FleetEngine
 from hil.engines.lockstep import run_lockstep
 from hil.engines.pool import map_runs
 from hil.studies.montecarlo_plot import montecarlo_plot_data, plot_montecarlo
@@ -285,16 +287,17 @@ def run_draw(job) -> dict:
 
 
 def run_draws_batch(chunk: list) -> list[dict]:
-    """A chunk of cars on the batch engine (``hil.engines.batch``), one after the other in this process, the
-    config and scenario read once (top level: it is pickled)."""
-    engine, configs, bases, out = BatchEngine(), {}, {}, []
+    """A chunk of cars on the batch engine (``hil.engines.batch``; compiled where ``hil.engines.fleet`` takes the
+    run), one after the other in this process, the config and scenario read once (top level: it is pickled)."""
+    engine, configs, bases, out = FleetEngine(), {}, {}, []
     for config_path, scenario_name, duration_s, draw in chunk:
         if config_path not in configs:
             configs[config_path] = load_bench_config(config_path)
         if scenario_name not in bases:
             bases[scenario_name] = load_scenario(scenario_name)
         scenario = draw_scenario(bases[scenario_name], draw, duration_s)
-        out.append(draw_figures(draw, engine.run(configs[config_path], scenario).summary))
+        result = engine.run(configs[config_path], scenario)
+        out.append({**draw_figures(draw, result.summary), "engine_used": result.engine_used})
     return out
 
 
@@ -318,6 +321,8 @@ def run_montecarlo(args) -> int:
         raise ConfigError(problem)
     jobs = montecarlo_jobs(cfg, args.config, args.scenario, args.duration, args.draws, args.seed, spread)
     draws, _ = montecarlo_draws(jobs, engine, args.jobs, getattr(args, "scheduler", None))
+    # which engine ran each car: the batch engine's compiled path, its Python nodes, or lockstep
+    engines_used = dict(Counter(d.pop("engine_used", engine) for d in draws))
     summary = {}
     # rms_predictor: the TCU's predictor (scheduled by oil temperature where its model is); rms_reference: the
     # fixed reference predictor (``ref`` beside a scheduled one, else the predictor itself)
@@ -328,7 +333,8 @@ def run_montecarlo(args) -> int:
     diverged = int(sum(d["diverged"] for d in draws))
     p95_default = summary["rms_observer"]["p95"]
     result = {"scenario": args.scenario, "duration_s": args.duration, "draws": args.draws, "seed": args.seed,
-              "actuator_spread": spread, "engine": engine, "diverged": diverged, "summary": summary,
+              "actuator_spread": spread, "engine": engine, "engines_used": engines_used, "diverged": diverged,
+              "summary": summary,
               # issue 10's Monte Carlo targets (meant with --actuator-spread --draws 1000)
               "acceptance": {"no_draw_diverged": diverged == 0,
                              "p95_rms_default_le_0p1_bar": p95_default is not None and p95_default <= 0.1},
