@@ -433,8 +433,12 @@ def read_model_file(path: str | Path):
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"{p}: cannot read model file: {getattr(exc, 'strerror', None) or exc}") from exc
     try:
-        data = yaml.safe_load(text)
+        # libyaml's parser where installed (a model file: ~34 -> ~5 ms), the same SafeConstructor: the same objects
+        return yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # noqa: S506 (a safe loader)
+    except yaml.YAMLError:
+        pass
+    try:  # the error as PyYAML's own parser words it
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         first = str(exc).splitlines()[0] if str(exc) else "syntax error"
         raise ValueError(f"{p}: not valid YAML: {first}") from exc
-    return data

@@ -16,12 +16,16 @@ plant's arrays are ``plant_steps``'s. Times s, speeds rpm on CAN and rad/s insid
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 from numba import njit
 
+import plant_sim.kernels as plant_kernels
+import tcu_emulator.kernels as tcu_kernels
 from plant_sim.kernels.mechanics import S_PRESSURE_BAR, S_T_E, S_W_E, S_W_T
 from plant_sim.kernels.plant_step import plant_steps
+from tcc_can.kernel_cache import drop_stale_kernels
 from tcu_emulator.kernels.adaptive_step import S_STATUS, adaptive_reset, adaptive_step
 from tcu_emulator.kernels.control import (
     inverse_map_duty_pct,
@@ -35,6 +39,11 @@ from tcu_emulator.kernels.drivetrain import feedforward_pressure_bar, known_slip
 from tcu_emulator.kernels.kalman_step import kalman_reset, kalman_step
 from tcu_emulator.kernels.observer_step import robust_observer_reset, robust_observer_step
 from tcu_emulator.kernels.predictor import bank_reset, bank_step, model_input
+
+# this kernel inlines the plant's and the TCU's kernels: an edit of any of their files makes its cache stale
+drop_stale_kernels(Path(__file__).parent / "__pycache__", ["vehicle_kernel"],
+                   [Path(__file__), *Path(plant_kernels.__file__).parent.glob("*.py"),
+                    *Path(tcu_kernels.__file__).parent.glob("*.py")], "vehicle_kernel")
 
 RADPS_PER_RPM = 2.0 * math.pi / 60.0  # tcu_emulator.node
 RADPS_TO_RPM = 60.0 / (2.0 * math.pi)  # plant_sim (kernels.mechanics)

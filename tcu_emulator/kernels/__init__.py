@@ -17,3 +17,12 @@ their constants into arrays once and call these; the node keeps CAN I/O, E2E and
 Compiled code is cached on disk (numba's ``__pycache__``); ``python -m tcu_emulator.warm_kernels`` compiles
 everything once (the Makefile's venv step runs it with the plant's).
 """
+from __future__ import annotations
+
+from pathlib import Path
+
+from tcc_can.kernel_cache import drop_stale_kernels
+
+_HERE = Path(__file__).parent
+# numba caches each kernel by its own file: one edited kernel file makes every cached kernel of this package stale
+drop_stale_kernels(_HERE / "__pycache__", [p.stem for p in _HERE.glob("*.py")], _HERE.glob("*.py"), "kernels")
