@@ -88,7 +88,7 @@ TCU_PARAMS = 21
 PLANT_PARAMS = 11
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _quantise(plan, q, value, counters):
     """The value a receiver decodes of signal ``q`` sent as ``value`` (SignalQuantiser.quantise's rules)."""
     if value != value:  # NaN: sent as 0
@@ -109,7 +109,7 @@ def _quantise(plan, q, value, counters):
     return raw * plan[q, P_SCALE] + plan[q, P_OFFSET]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dbc_ok(plan, choices, first, last, values):
     """DbcRanges.problem is None for signals ``first..last`` (their decoded ``values``)."""
     for q in range(first, last + 1):
@@ -127,7 +127,7 @@ def _dbc_ok(plan, choices, first, last, values):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _e2e_check(e2e, window, m, status, counters):
     """One E2E_SMCheck of message ``m`` (0 speeds, 1 torque) with ``status``; returns the new state."""
     before = counters[K_STATE + m]
@@ -167,7 +167,7 @@ def _e2e_check(e2e, window, m, status, counters):
     return state
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _full_load_nm(curve_n, curve_t, engine_rpm):
     """InputPlausibility.full_load_torque_nm."""
     n = len(curve_n)
@@ -182,7 +182,7 @@ def _full_load_nm(curve_n, curve_t, engine_rpm):
     return curve_t[i - 1] + f * (curve_t[i] - curve_t[i - 1])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _weights(temps, oil_temp_degC):
     """OilTemperatureSchedule.weights: (i, w)."""
     n = len(temps)
@@ -196,7 +196,7 @@ def _weights(temps, oil_temp_degC):
     return i, (oil_temp_degC - temps[i]) / (temps[i + 1] - temps[i])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _static_bar(poly, limits, static_gain, i, w, duty_pct):
     """The TCU's model's static pressure (bar) at a duty (%): point i's (fsum gains), blended with i + 1 by w."""
     p = static_gain[i] * model_input(poly, limits, i, duty_pct)
@@ -205,7 +205,7 @@ def _static_bar(poly, limits, static_gain, i, w, duty_pct):
     return (1.0 - w) * p + w * (static_gain[i + 1] * model_input(poly, limits, i + 1, duty_pct))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _inverse_map(poly, limits, static_gain, i, w, duty_grid, map_p, map_d):
     """InverseStaticMap's monotone curve (running maximum, 1e-9 steps) into map_p/map_d; returns its length."""
     n = 0
@@ -221,7 +221,7 @@ def _inverse_map(poly, limits, static_gain, i, w, duty_grid, map_p, map_d):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _first_gear(has):
     """GearScheduledObserver's first design: the lowest gear with one (1-based)."""
     for j in range(len(has)):
@@ -230,7 +230,7 @@ def _first_gear(has):
     return 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _select(has, current, gear):
     """GearScheduledObserver.select: the design of ``gear`` where it has one, else the current one."""
     if gear == current or gear < 1 or gear > len(has) or has[gear - 1] == 0.0:
@@ -238,7 +238,7 @@ def _select(has, current, gear):
     return gear
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _publish(s, x, pp, noise, publishes, throttle_pct, gear, duty_applied, plan, counters, values, trans_every,
              truth):
     """PlantNode.publish: PT_Speeds, PT_EngineTorque, PT_TransStatus every ``trans_every``-th, BENCH_PressureTrue,
@@ -267,7 +267,7 @@ def _publish(s, x, pp, noise, publishes, throttle_pct, gear, duty_applied, plan,
     return publishes + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def run_vehicle(  # noqa: PLR0913, PLR0912, PLR0915 -- one compiled loop takes every array of both nodes
         s, m, conv, wot, x, c, tabs, h_act, n_sub_act, plant_params, noise, throttle, grade, brake,
         plan, choices, e2e, limits, curve_n, curve_t, tcu, ctl, dt_cal, dt_sr, dt_cap, dt_tr, dt_inertia, dt_ratio,

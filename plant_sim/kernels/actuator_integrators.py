@@ -64,7 +64,7 @@ from .interpolation import table_lookup
 GAMMA_ROS2 = 1.0 + 1.0 / math.sqrt(2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def substeps_ros2(c, tabs, h, n_sub, t_s, d, i_a, a, pm, ps, xs, vs, z, pe, pd):
     """``n_sub`` ROS2 sub-steps of ``h`` [s] from ``t_s`` at duty ``d`` [%]; internal units in and out."""
     g = GAMMA_ROS2 * h
@@ -151,7 +151,7 @@ def substeps_ros2(c, tabs, h, n_sub, t_s, d, i_a, a, pm, ps, xs, vs, z, pe, pd):
     return (i_a, a, pm, ps, xs, vs, z, pe, pd)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def coil_pwm_exact(c, i_a, t0, h, duty_pct):
     """Coil current [A] after [t0, t0+h] under the on/off PWM, exact across the switching instants.
 
@@ -196,7 +196,7 @@ def coil_pwm_exact(c, i_a, t0, h, duty_pct):
     return i_a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def substeps_switching(c, tabs, h, n_sub, t_s, d, i_a, a, pm, ps, xs, vs, z, pe, pd):
     """``n_sub`` semi-implicit Euler sub-steps of the switching solenoid; internal units in and out."""
     t2 = c[T2]
@@ -254,7 +254,7 @@ def substeps_switching(c, tabs, h, n_sub, t_s, d, i_a, a, pm, ps, xs, vs, z, pe,
     return (i_a, a, pm, ps, xs, vs, z, pe, pd)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def actuator_step(x, c, tabs, h, n_sub, t_s, duty_pct):
     """Advance ``x`` (units of ``STATE_NAMES``, in place) by ``n_sub`` sub-steps of ``h`` [s] from ``t_s`` [s]
     at constant duty [%] (clipped to 0..100); return P_c = P_engage - P_disengage [bar]."""
@@ -279,7 +279,7 @@ def actuator_step(x, c, tabs, h, n_sub, t_s, duty_pct):
     return pe - pd
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def actuator_hold(x, c, tabs, h, n_sub, t_s, dt_s, duty_pct, n_steps):
     """``n_steps`` plant steps of ``dt_s`` [s] at one duty [%] from ``t_s`` (t advanced by repeated addition,
     as a Python loop ``t += dt_s`` does); return the time after them [s]."""

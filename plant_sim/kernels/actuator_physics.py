@@ -31,20 +31,20 @@ ACTUATOR_CONSTANTS: tuple[str, ...] = (
 TAB_A_OF_DUTY, TAB_IN_OF_A, TAB_EX_OF_A = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def signed_sqrt(dp, t2):
     """Signed, regularised square root: sign(dp) sqrt|dp| outside a laminar core of width sqrt(t2)."""
     return dp / math.sqrt(math.sqrt(dp * dp + t2))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def signed_sqrt_slope(dp, t2):
     """d/d(dp) of ``signed_sqrt``."""
     r = dp * dp + t2
     return (1.0 - 0.5 * dp * dp / r) / math.sqrt(math.sqrt(r))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def armature_rate(i_A, a, i_pull, i_drop, rate):
     """Armature speed [stroke/s]: moves towards the inlet seat while the current exceeds the gap-dependent
     threshold (pull-in at a = 0, drop-out at a = 1: the magnetic latch), else back; 0 at the seats."""
@@ -53,7 +53,7 @@ def armature_rate(i_A, a, i_pull, i_drop, rate):
     return -rate if a > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def open_fractions(a, ov_in, ov_ex):
     """Inlet and exhaust opening, fraction of the full seat area, at armature stroke ``a``."""
     f_in = (a - ov_in) / (1.0 - ov_in)
@@ -61,7 +61,7 @@ def open_fractions(a, ov_in, ov_ex):
     return (min(max(f_in, 0.0), 1.0), min(max(f_ex, 0.0), 1.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pwm_level(t_s, duty_pct, carrier_hz):
     """On/off PWM level at time t (period starts switched on)."""
     ph = t_s * carrier_hz
@@ -69,7 +69,7 @@ def pwm_level(t_s, duty_pct, carrier_hz):
     return 1.0 if ph < duty_pct * 0.01 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def modulator_flow_slope(c, pm):
     """d Q_mod / d p_m [m^3/s per bar] of the quasi-static modulator valve at p_m [bar]."""
     t2 = c[T2]
@@ -86,7 +86,7 @@ def modulator_flow_slope(c, pm):
     return -k * c[A_MREL] * signed_sqrt_slope(pm, t2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def internal_derivatives(c, tabs, t_s, d, i_a, a, pm, ps, xs, vs, z, pe, pd):
     """Derivatives in internal units (spool position m, velocity m/s, friction state m); ``d`` duty [%]."""
     t2 = c[T2]

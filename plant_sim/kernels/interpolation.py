@@ -7,7 +7,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def interp_clamped(xs, ys, x):
     """y(x) by linear interpolation on ascending ``xs``; ``ys[0]`` below, ``ys[-1]`` above the grid."""
     if x <= xs[0]:
@@ -22,7 +22,7 @@ def interp_clamped(xs, ys, x):
     return ys[i - 1] + f * (ys[i] - ys[i - 1])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def table_lookup(table, u):
     """Linear interpolation in a table sampled uniformly on u in [0, 1]."""
     n = len(table) - 1

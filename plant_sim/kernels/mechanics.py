@@ -37,7 +37,7 @@ CONV_SR, CONV_CAPACITY, CONV_TORQUE_RATIO = 0, 1, 2
 WOT_SPEED, WOT_TORQUE = 0, 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def converter_torques_nm(conv, coast_factor, w_e_radps, w_t_radps):
     """(T_p, T_t) [N m] of the converter at engine and turbine speed [rad/s]: drive, coupling and coast."""
     n_e = w_e_radps * RADPS_TO_RPM
@@ -55,7 +55,7 @@ def converter_torques_nm(conv, coast_factor, w_e_radps, w_t_radps):
     return t, t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def engine_request_nm(wot, friction_torque_nm, idle_speed_rpm, idle_gain_nm_per_rpm, idle_torque_max_nm,
                       throttle_pct, w_e_radps):
     """Indicated torque [N m] the engine heads for (before the lag): map x throttle - friction + idle governor."""
@@ -68,7 +68,7 @@ def engine_request_nm(wot, friction_torque_nm, idle_speed_rpm, idle_gain_nm_per_
     return torque
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def road_load_nm(mass_kg, passengers_kg, tire_radius_m, rolling_resistance, drag_coefficient, frontal_area_m2,
                  speed_mps, grade_pct):
     """T_l [N m] at the wheel = r_w (m g f_r cos + 0.5 rho C_d A v|v| + m g sin(grade)); grade in %."""
@@ -80,13 +80,13 @@ def road_load_nm(mass_kg, passengers_kg, tire_radius_m, rolling_resistance, drag
     return tire_radius_m * (rolling + drag + m * GRAVITY_MPS2 * math.sin(angle))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def clutch_capacity_nm(k_c_nm_per_bar, pressure_bar):
     """Kinetic friction torque capacity (N m >= 0) at differential pressure ``pressure_bar``."""
     return k_c_nm_per_bar * pressure_bar if pressure_bar > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def applied_damping_nms_per_rad(damping_nms_per_rad, fade_bar, pressure_bar):
     """c_eff = c min(max(P_c, 0) / fade, 1) in N m s/rad: the damping of the applied clutch."""
     if pressure_bar <= 0.0:
@@ -94,7 +94,7 @@ def applied_damping_nms_per_rad(damping_nms_per_rad, fade_bar, pressure_bar):
     return damping_nms_per_rad * min(pressure_bar / fade_bar, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hold_torque_nm(m, conv, w, t_e, t_l_turbine):
     """Clutch torque [N m] needed to keep w_e = w_t = w [rad/s], and the common acceleration [rad/s^2]."""
     t_p, t_t = converter_torques_nm(conv, m[COAST_FACTOR], w, w)
@@ -103,7 +103,7 @@ def hold_torque_nm(m, conv, w, t_e, t_l_turbine):
     return t_e - t_p - i_e * accel, accel
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def slip_derivatives(m, conv, w_e, w_t, t_e, request, t_l_turbine, friction_nm, damping):
     """Slipping-phase derivatives; ``friction_nm`` = capacity x the slip direction at the step start
     (held over the step so RK4's stages never see the friction flip sign at zero slip)."""
@@ -113,7 +113,7 @@ def slip_derivatives(m, conv, w_e, w_t, t_e, request, t_l_turbine, friction_nm, 
     return ((t_e - t_p - t_c) / m[I_E], (t_t + t_c - t_l_turbine) / m[I_V], (request - t_e) / tau)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mechanics_step(s, m, conv, wot, p_c, throttle_pct, grade_pct, brake_nm):
     """One RK4 step of ``m[STEP_S]`` of the mechanics at clutch pressure ``p_c`` [bar] held over it (``s`` in place).
 

@@ -12,7 +12,7 @@ from .actuator_integrators import actuator_step
 from .mechanics import S_PRESSURE_BAR, S_T_S, mechanics_step
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_steps(s, m, conv, wot, x, c, tabs, h_act, n_sub, duty_pct, throttle_pct, grade_pct, brake_nm, n_steps):
     """Advance the plant ``n_steps`` fixed steps of ``m[STEP_S]`` (the actuator in ``n_sub`` sub-steps of ``h_act``)."""
     for _ in range(n_steps):

@@ -1,7 +1,8 @@
 """The TCU's numeric core as numba kernels: plain float arrays and scalars in, no Python objects.
 
 One source for the compiled and the uncompiled TCU, as the plant's (``plant_sim.kernels``): every function here
-is ``@njit(cache=True)`` and runs as plain Python under ``NUMBA_DISABLE_JIT=1``; tests/test_tcu_kernels.py checks
+is ``@njit(cache=True, error_model="numpy")`` (as the plant's: a division by zero gives inf/NaN compiled instead of
+raising; every divisor here is checked or a non-zero constant) and runs as plain Python under ``NUMBA_DISABLE_JIT=1``; tests/test_tcu_kernels.py checks
 both against tests/data/tcu_reference.npz, the log of the pure-Python TCU they replaced (bitwise). The classes in
 ``tcu_emulator`` (``Predictor``, ``RobustObserver``, ``DisturbanceKalman``, ``AdaptiveEstimator``,
 ``ActuatorMonitor``, ``SlipController``, ``DrivetrainModel``, ``InverseStaticMap``) keep their interface, pack

@@ -26,7 +26,7 @@ STATE_SIZE = 29
 INIT, ADAPTING, HOLDING, AMBIGUOUS = 0, 1, 2, 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _adapt(params, st, y, f_radps2, model_bar):
     """Filtered regression for kappa, gated on excitation; sets the status code."""
     fade_bar = params[P_FADE_BAR]
@@ -88,7 +88,7 @@ def _adapt(params, st, y, f_radps2, model_bar):
         st[S_STATUS] = HOLDING if st[S_ADAPTED] != 0.0 else INIT
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def adaptive_step(phi, gamma_v, gamma_f, gain, params, st, slip_radps, v, f_radps2):
     """Advance over the period that just ended (inputs of the previous cycle); return P (bar) now."""
     y = slip_radps
@@ -147,7 +147,7 @@ def adaptive_step(phi, gamma_v, gamma_f, gain, params, st, slip_radps, v, f_radp
 R_STATIC_GAIN, R_D, R_X3_PER_X2, R_X3_PER_V = range(4)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def adaptive_reset(steady, st, slip_radps, pressure_bar):
     """Start at slip ``slip_radps`` and the actuator model's steady state at ``pressure_bar``; kappa = 1, the
     regression and its filters cleared."""

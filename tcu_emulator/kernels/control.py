@@ -16,19 +16,19 @@ MONITOR_SIZE = 6
 PASSED, PENDING, CONFIRMED = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def py_max(a, b):
     """Python's ``max(a, b)``."""
     return b if b > a else a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def py_min(a, b):
     """Python's ``min(a, b)``."""
     return b if b < a else a
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def slip_controller_step(params, integral, target_slip_rpm, slip_rpm, feedforward_bar, dt_s, hold_integrator):
     """Feedforward + PI on the slip error, anti-windup by clamping; ``integral`` (1 element, bar) in place.
     Returns the pressure demand (bar) within ``[C_P_MIN, C_P_MAX]``."""
@@ -42,7 +42,7 @@ def slip_controller_step(params, integral, target_slip_rpm, slip_rpm, feedforwar
     return py_min(py_max(demand, params[C_P_MIN]), params[C_P_MAX])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pressure_loop_step(params, integral, demand_bar, estimate_bar, dt_s):
     """The cascade's inner PI on the estimated pressure; ``integral`` (1 element, bar) in place. The set point (bar)."""
     error = demand_bar - estimate_bar
@@ -52,7 +52,7 @@ def pressure_loop_step(params, integral, demand_bar, estimate_bar, dt_s):
     return demand_bar + correction
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def inverse_map_duty_pct(pressures_bar, duties_pct, pressure_bar):
     """Duty (%) for a pressure (bar) on a monotone static curve: the ends held, linear in between (bisection)."""
     n = len(pressures_bar)
@@ -72,7 +72,7 @@ def inverse_map_duty_pct(pressures_bar, duties_pct, pressure_bar):
     return duties_pct[lo] + f * (duties_pct[hi] - duties_pct[lo])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def monitor_step(bounds, state, confirm_cycles, t_s, gear, w_radps2, slip_radps, pressure_bar):
     """One valid cycle of the actuator monitor (``tcu_emulator.diagnosis``): ``bounds[gear - 1] = (has a bound,
     constant rad/s^2, per slip 1/s, per pressure rad/s^2/bar)``; ``state`` (the ``M_*`` layout) in place.

@@ -13,7 +13,7 @@ RADPS_TO_RPM = 60.0 / (2.0 * 3.141592653589793)
 CAL_ENGINE_INERTIA, CAL_A0, CAL_A2, CAL_TIRE_RADIUS, CAL_DAMPING, CAL_CLUTCH_GAIN = range(6)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def numpy_interp(xp, fp, x):
     """``numpy.interp(x, xp, fp)`` for one finite x, the same arithmetic and end rules as numpy's C code (written
     out so the compiled and the uncompiled kernel run the same lines; numba's own ``np.interp`` is a separate port)."""
@@ -38,7 +38,7 @@ def numpy_interp(xp, fp, x):
     return slope * (x - xp[lo]) + fp[lo]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def damping_fade(pressure_bar, fade_bar):
     """Share (0..1) of the clutch damping acting at ``pressure_bar``: min(max(P, 0) / fade_bar, 1)."""
     if pressure_bar <= 0.0:
@@ -47,7 +47,7 @@ def damping_fade(pressure_bar, fade_bar):
     return share if share < 1.0 else 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def converter_torques(sr, capacity, tr, w_e_radps, w_t_radps):
     """Impeller and turbine torque (N m) in drive; 0 when the engine does not drive the turbine."""
     n_e = w_e_radps * RADPS_TO_RPM
@@ -58,20 +58,20 @@ def converter_torques(sr, capacity, tr, w_e_radps, w_t_radps):
     return t_p, numpy_interp(sr, tr, ratio) * t_p
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def by_gear(values, gear):
     """``values`` of ``gear`` (1-based, clamped to the table)."""
     return values[min(max(gear, 1), len(values)) - 1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def road_load_at_turbine_nm(cal, ratio_by_gear, vehicle_speed_mps, gear):
     """Road load (N m) at the turbine: (a0 + a2 v |v|) r_w / ratio."""
     force = cal[CAL_A0] + cal[CAL_A2] * vehicle_speed_mps * abs(vehicle_speed_mps)
     return force * cal[CAL_TIRE_RADIUS] / by_gear(ratio_by_gear, gear)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def known_slip_dynamics(sr, capacity, tr, cal, inertia_by_gear, ratio_by_gear, w_e_radps, w_t_radps,
                         engine_torque_nm, vehicle_speed_mps, gear):
     """f = (T_e - T_p)/I_e - (T_t - T_l/(r_t r_f))/I_v in rad/s^2 (T_e is the ECU estimate)."""
@@ -82,7 +82,7 @@ def known_slip_dynamics(sr, capacity, tr, cal, inertia_by_gear, ratio_by_gear, w
                                                                            gear)) / i_v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def feedforward_pressure_bar(sr, capacity, tr, cal, inertia_by_gear, ratio_by_gear, w_e_radps, w_t_radps,
                              engine_torque_nm, vehicle_speed_mps, gear):
     """Pressure (bar) that makes dy/dt = 0 at the current slip: k_c P = f / (1/I_e + 1/I_v) - c y."""

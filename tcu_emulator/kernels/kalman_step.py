@@ -12,7 +12,7 @@ V_HELD, F_HELD, HAVE_F = 4, 5, 6
 STATE_SIZE = 7
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kalman_step(phi, gamma, gain, state, d, slip_radps, v, f_radps2):
     """Predict over the period that just ended, correct with this cycle's slip; return x2 + d v (bar)."""
     v_prev = state[V_HELD]
@@ -36,7 +36,7 @@ def kalman_step(phi, gamma, gain, state, d, slip_radps, v, f_radps2):
     return state[1] + d * v
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kalman_reset(phi, gamma, d, state, slip_radps, pressure_bar):
     """Slip ``slip_radps``, the actuator in its steady state at ``pressure_bar`` (the input that holds it held), no
     disturbance; the first step takes the slip-row term ``f`` of its own cycle."""

@@ -14,7 +14,7 @@ X1, X2, X3, V_PREV, Y_PREV, F_PREV, HAVE_F, INNOVATION = range(8)
 STATE_SIZE = 8
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def robust_observer_step(const, state, n_sub, linear, switching, d, slip_radps, v, f_radps2):
     """Advance over the period that just ended (the held input ``v`` of the last call); return x2 + d v (bar)."""
     m11 = const[0]
@@ -108,7 +108,7 @@ def robust_observer_step(const, state, n_sub, linear, switching, d, slip_radps, 
 A_A1, A_A2, A_B1, A_B2, A_D = range(5)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def robust_observer_reset(actuator, state, slip_radps, pressure_bar, x3, has_x3, v, has_v):
     """x1 = slip, the actuator states in the model's steady state at ``pressure_bar``: v_ss = P/G(0),
     x2 = P - d v_ss, x3 = a1 x2 - b1 v_ss (``x3`` where ``has_x3``); the held input v_ss (``v`` where ``has_v``)."""

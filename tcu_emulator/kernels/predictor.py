@@ -12,7 +12,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def model_input(poly, limits, k, duty_pct):
     """The linear part's input v (%) of point ``k`` for a (played) duty: phi(clipped duty) (duty - u_off)."""
     lo = limits[k, 0]
@@ -24,7 +24,7 @@ def model_input(poly, limits, k, duty_pct):
     return acc * (duty_pct - limits[k, 2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def blend(values, gain_ratio, i, w, scaled):
     """The schedule's blend of ``values`` (times ``gain_ratio`` where ``scaled``)."""
     if scaled:
@@ -36,7 +36,7 @@ def blend(values, gain_ratio, i, w, scaled):
     return (1.0 - w) * values[i] + w * values[i + 1]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def static_gain(a, b, k):
     """Point ``k``'s DC gain sum(b) / sum(a) (bar per % of v), summed left to right."""
     sb = 0.0
@@ -47,7 +47,7 @@ def static_gain(a, b, k):
     return sb / sa
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bank_reset(a, b, order, poly, limits, state, play, v_out, gain_ratio, i, w, pressure_bar, own_static, duty_pct):
     """Every point as if ``duty_pct`` had been applied forever with output ``pressure_bar`` (``own_static``: each
     point's own static pressure instead); the play at ``duty_pct``. Returns the blended input v (%)."""
@@ -63,7 +63,7 @@ def bank_reset(a, b, order, poly, limits, state, play, v_out, gain_ratio, i, w, 
     return blend(v_out, gain_ratio, i, w, True)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bank_step(a, b, order, poly, limits, state, play, y_out, v_out, gain_ratio, i, w, duty_pct):
     """Advance every point one sample with this cycle's duty (%); returns (blended pressure bar, blended v %)."""
     for k in range(a.shape[0]):
