@@ -43,17 +43,23 @@ class DurationHistogramUs:
             raise ValueError("durations must be finite")
         top = len(self._counts) - 1
         bins = np.clip(np.rint(durations), 0, top).astype(np.int64)  # rint: round half to even, as round()
-        self._counts += np.bincount(bins, minlength=top + 1)
+        occupied, counts = np.unique(bins, return_counts=True)  # periods fill a few bins of the 250,001
+        self._counts[occupied] += counts
         self.count += int(durations.size)
         self.max_us = max(self.max_us, float(durations.max()))
 
     def quantile_us(self, q: float) -> float:
         """Nearest-rank quantile (rank ``round(q * (n - 1))`` of the sorted samples), to 1 µs."""
-        return self._quantile_us(q, np.cumsum(self._counts)) if self.count else 0.0
+        return self._quantile_us(q, *self._occupied()) if self.count else 0.0
 
-    def _quantile_us(self, q: float, cumulative: np.ndarray) -> float:
+    def _occupied(self) -> tuple[np.ndarray, np.ndarray]:
+        """The non-empty bins and their cumulative counts (the cumulative sum over all bins, at those bins)."""
+        occupied = np.flatnonzero(self._counts)
+        return occupied, np.cumsum(self._counts[occupied])
+
+    def _quantile_us(self, q: float, occupied: np.ndarray, cumulative: np.ndarray) -> float:
         rank = min(self.count - 1, int(round(q * (self.count - 1))))
-        index = int(np.searchsorted(cumulative, rank + 1))
+        index = int(occupied[np.searchsorted(cumulative, rank + 1)])
         if index >= len(self._counts) - 1:  # in the overflow bin: the exact maximum is the honest figure
             return self.max_us
         return min(float(index), self.max_us)
@@ -62,6 +68,6 @@ class DurationHistogramUs:
         """``{"p50", "p99", "max"}`` in µs (zeros when empty)."""
         if self.count == 0:
             return {"p50": 0.0, "p99": 0.0, "max": 0.0}
-        cumulative = np.cumsum(self._counts)
-        return {"p50": round(self._quantile_us(0.5, cumulative), 1), "p99": round(self._quantile_us(0.99, cumulative), 1),
-                "max": round(self.max_us, 1)}
+        occupied, cumulative = self._occupied()
+        return {"p50": round(self._quantile_us(0.5, occupied, cumulative), 1),
+                "p99": round(self._quantile_us(0.99, occupied, cumulative), 1), "max": round(self.max_us, 1)}

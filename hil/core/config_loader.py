@@ -7,6 +7,7 @@ names the file and the dotted key. Precedence: dataclass defaults < YAML < CLI f
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.resources
 import math
 import os
@@ -87,12 +88,19 @@ def _convert(value, tp, where: str, source: str):
     raise ConfigError(f"{source}: {where}: unsupported type {_type_name(tp)}")
 
 
+@functools.cache
+def _type_hints(cls) -> dict:
+    """``typing.get_type_hints`` of a config dataclass, resolved once per class (~0.3 ms each; a Monte Carlo car
+    builds its plant's config from a dozen)."""
+    return typing.get_type_hints(cls)
+
+
 def build(cls, mapping: dict | None, source: str, prefix: str = "", base=None):
     """Instantiate dataclass ``cls`` from ``mapping`` (over ``base`` or the defaults), checking every key."""
     mapping = mapping or {}
     if not isinstance(mapping, dict):
         raise ConfigError(f"{source}: {prefix or 'top level'}: expected a mapping")
-    hints = typing.get_type_hints(cls)
+    hints = _type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     start = base if base is not None else cls()
     values = {}
