@@ -286,3 +286,20 @@ def test_a_bad_dbc_is_the_same_error_with_the_cache(cache_home, tmp_path):
     with pytest.raises(ValueError, match="broken.dbc: cannot load DBC"):
         codec.load_database(str(broken))
     assert not list(cache_home.glob("*.pickle"))  # nothing kept of a file that does not parse
+
+
+def test_model_and_design_files_read_by_libyaml_give_safe_loads_objects(tmp_path):
+    """The TCU's model files and the observer design file are parsed once, by libyaml's parser under PyYAML's safe
+    constructor (tcu_emulator.actuator_model.read_model_file, hil.core.observer_setup.read_design_file): the same
+    objects as yaml.safe_load, to the repr."""
+    import yaml
+
+    from hil.cli import main as cli_main
+    from hil.core.observer_setup import read_design_file
+    from tcu_emulator.actuator_model import read_model_file
+
+    assert cli_main(["design-observer", "--out", str(tmp_path)]) == 0
+    design = tmp_path / "observer.yaml"
+    assert repr(read_design_file(str(design))) == repr(yaml.safe_load(design.read_text()))
+    for path in sorted((pathlib.Path(__file__).parent.parent / "configs").glob("actuator_model*.yaml")):
+        assert repr(read_model_file(path)) == repr(yaml.safe_load(path.read_text())), path

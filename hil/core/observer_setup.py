@@ -38,39 +38,48 @@ def gears(cfg: TcuSideConfig) -> range:
     return range(1, len(cfg.calibration.vehicle_inertia_by_gear_kgm2) + 1)
 
 
-def read_design(path: str, gear: int, key: str = "gears") -> ObserverDesign:
+def read_design_file(path: str) -> dict:
+    """The design file, parsed once (libyaml's parser where installed, PyYAML's safe constructor: the objects
+    ``yaml.safe_load`` gives; a 30 kB file took ~0.1 s a parse in pure Python, and was parsed 11 times)."""
     try:
         with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            text = fh.read()
     except FileNotFoundError:
         raise ConfigError(f"{path}: observer design file not found") from None
+    try:
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))  # noqa: S506 (a safe loader)
+    except yaml.YAMLError:
+        data = yaml.safe_load(text)  # PyYAML's own parser words the error
+    return data or {}
+
+
+def _design(data: dict, path: str, gear: int, key: str = "gears") -> ObserverDesign:
     try:
         return ObserverDesign.from_dict(data[key][gear])
     except (KeyError, TypeError):
         raise ConfigError(f"{path}: {key}.{gear}: no observer design for gear {gear}") from None
 
 
-def read_luenberger(path: str, cfg: TcuSideConfig) -> dict[int, ObserverDesign]:
+def read_design(path: str, gear: int, key: str = "gears") -> ObserverDesign:
+    """One gear's observer design (re-checked on load) from the design file."""
+    return _design(read_design_file(path), path, gear, key)
+
+
+def _luenberger(data: dict, path: str, cfg: TcuSideConfig) -> dict[int, ObserverDesign]:
     """The Luenberger observer's own designs (``luenberger:``, written where the robust design is not the
     block-diagonal one); none if the file has no such key (it shares the robust observer's)."""
-    with open(path, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh) or {}
-    return {g: read_design(path, g, "luenberger") for g in gears(cfg)} if "luenberger" in data else {}
+    return {g: _design(data, path, g, "luenberger") for g in gears(cfg)} if "luenberger" in data else {}
 
 
-def read_kalman(path: str) -> dict[int, KalmanDesign]:
-    with open(path, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh) or {}
+def _kalman(data: dict, path: str) -> dict[int, KalmanDesign]:
     if "kalman" not in data:
         raise ConfigError(f"{path}: kalman: no Kalman designs (write the file with 'hil design-observer')")
     return {int(g): KalmanDesign(tuple(map(tuple, k["phi"])), tuple(map(tuple, k["gamma"])), tuple(k["gain"]),
                                  k["d"], k["beta"], k["dt_s"]) for g, k in data["kalman"].items()}
 
 
-def read_adaptive(path: str) -> dict[int, AdaptiveDesign]:
+def _adaptive(data: dict, path: str) -> dict[int, AdaptiveDesign]:
     """The adaptive estimator's designs per gear; none if the file has no ``adaptive`` key (an older file)."""
-    with open(path, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh) or {}
     try:
         return {int(g): AdaptiveDesign.from_dict(a) for g, a in (data.get("adaptive") or {}).items()}
     except (KeyError, TypeError, ValueError) as exc:
@@ -78,9 +87,11 @@ def read_adaptive(path: str) -> dict[int, AdaptiveDesign]:
 
 
 def read_estimator_designs(path: str, cfg: TcuSideConfig) -> EstimatorDesigns:
-    """Every gear's observer design (re-checked on load), the Kalman and the adaptive designs, from the file."""
-    return EstimatorDesigns({g: read_design(path, g) for g in gears(cfg)}, read_kalman(path), read_adaptive(path),
-                            luenberger=read_luenberger(path, cfg))
+    """Every gear's observer design (re-checked on load), the Kalman and the adaptive designs, from the file
+    (read and parsed once)."""
+    data = read_design_file(path)
+    return EstimatorDesigns({g: _design(data, path, g) for g in gears(cfg)}, _kalman(data, path),
+                            _adaptive(data, path), luenberger=_luenberger(data, path, cfg))
 
 
 def build_observers(cfg: TcuSideConfig, designs: EstimatorDesigns) -> list[GearScheduledObserver]:
