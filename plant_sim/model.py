@@ -48,7 +48,7 @@ from .kernels.mechanics import (
     S_W_E,
     S_W_T,
 )
-from .kernels.plant_step import plant_steps
+from .kernels.plant_step import plant_steps, plant_steps_tracked
 from .torque_converter import RADPS_TO_RPM, TorqueConverter, TorqueConverterParams
 
 
@@ -250,6 +250,15 @@ class Plant:
     def step(self) -> None:
         """Advance one ``step_s``: actuator first (P_c held over the step), then the mechanics."""
         self._steps(1)
+
+    def advance_tracked(self, dt_s: float, lagged: np.ndarray, lag_gain: float) -> None:
+        """``advance(dt_s)``, with a first-order lag on P_c after every step: ``lagged[0] += lag_gain (P_c -
+        lagged[0])`` (bar; a rig transducer's, ``pressure_sensor.PressureSensor``), in the same kernel call."""
+        parts, actuator, u = self.parts, self.actuator, self.inputs
+        plant_steps_tracked(self._s, parts.constants, parts.converter.tables, parts.engine.full_load, actuator.x,
+                            actuator.constants, actuator.tables, actuator.sub_step_s, actuator.n_sub,
+                            float(u.duty_pct), float(u.throttle_pct), float(u.grade_pct), float(u.brake_nm),
+                            int(round(dt_s / self.params.step_s)), lagged, float(lag_gain))
 
     def advance(self, dt_s: float) -> None:
         """Integrate ``dt_s`` (a whole number of ``step_s``)."""

@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass, field
 
 import can
+import numpy as np
 
 from tcc_can import messages
 from tcc_can.bench_control import ControlOverrides
@@ -114,6 +115,9 @@ class PlantNode:
                        if params.publish_bench_frame and sensor.publish else None)
         actuator = plant.params.actuator
         self.coil_sense = CoilCurrentSense(actuator.pwm_ripple, actuator.pwm_carrier_hz, plant.params.step_s)
+        self._lagged = np.zeros(1)  # the transducer's lag as the plant's kernel tracks it (bar)
+        if self.sensor is not None and self.sensor.has_lag:  # compiles (or loads) the kernel now, not mid-run
+            plant.advance_tracked(0.0, self._lagged.copy(), self.sensor.lag_gain)
         self.last_command_s = -math.inf
         self.gear_request = 0  # GearRequest of the last valid TCC command (0: none)
         self.tx_frames = 0  # frames handed to the bus
@@ -160,10 +164,11 @@ class PlantNode:
                 sensor.track(plant.pressure_bar)
         elif sensor is None:
             plant.advance(dt_s)
-        elif sensor.has_lag:
-            for _ in range(int(round(dt_s / plant.params.step_s))):  # as Plant.advance steps
-                plant.step()
-                sensor.track(plant.pressure_bar)
+        elif sensor.has_lag:  # sensor.track after every step, inside the plant's kernel call
+            lagged = self._lagged
+            lagged[0] = sensor.lagged_bar
+            plant.advance_tracked(dt_s, lagged, sensor.lag_gain)
+            sensor.lagged_bar = float(lagged[0])
         else:
             plant.advance(dt_s)
             sensor.track(plant.pressure_bar)

@@ -12,6 +12,8 @@ import dataclasses
 import sys
 import time
 
+import numpy as np
+
 from .actuator import ActuatorParams, actuator_rhs
 from .actuator_stepper import ActuatorStepper
 from .clutch import ClutchParams, clutch_gain_nm_per_bar, slipping_torque_nm
@@ -25,6 +27,7 @@ def warm() -> None:
         plant = Plant(params, PlantInputs(throttle_pct=20.0, duty_pct=65.0, gear=4), 15.0)
         plant.step()
         plant.advance(0.01)
+        plant.advance_tracked(0.01, np.zeros(1), 0.5)
         stepper = ActuatorStepper(params.actuator, params.step_s, x0=plant.actuator.x)
         stepper.step(0.0, 65.0)
         actuator_rhs(0.0, plant.actuator.x, 65.0, params.actuator)

@@ -205,3 +205,23 @@ def test_the_cache_lives_under_xdg_cache_home_or_home(tmp_path, monkeypatch):
     monkeypatch.delenv("XDG_CACHE_HOME")
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
     assert table_cache.cache_dir("pwm_tables") == tmp_path / "home" / ".cache" / "tcc_hil" / "pwm_tables"
+
+
+def test_advance_tracked_equals_stepping_and_tracking_the_transducer():
+    """Plant.advance_tracked (the transducer's lag inside the kernel call) gives the bits of step() + track()."""
+    from plant_sim.pressure_sensor import PressureSensor, PressureSensorParams
+
+    params = PlantParams()
+    a = Plant(params, PlantInputs(throttle_pct=30.0, duty_pct=68.0, gear=3), 15.0)
+    b = Plant(params, PlantInputs(throttle_pct=30.0, duty_pct=68.0, gear=3), 15.0)
+    sensor = PressureSensor(PressureSensorParams(), params.step_s, a.pressure_bar)
+    lagged = np.array([a.pressure_bar])
+    for k in range(60):  # 0.6 s: the clutch fills and the lag follows a moving pressure
+        a.inputs.duty_pct = b.inputs.duty_pct = 68.0 + 10.0 * (k % 7 == 0)
+        for _ in range(10):
+            a.step()
+            sensor.track(a.pressure_bar)
+        b.advance_tracked(0.01, lagged, sensor.lag_gain)
+        assert lagged[0] == sensor.lagged_bar and b.pressure_bar == a.pressure_bar
+    np.testing.assert_array_equal(b.state_vector(), a.state_vector())
+    assert 0.0 < sensor.lag_gain < 1.0 and abs(lagged[0] - a.pressure_bar) > 0.0

@@ -19,3 +19,15 @@ def plant_steps(s, m, conv, wot, x, c, tabs, h_act, n_sub, duty_pct, throttle_pc
         p_c = actuator_step(x, c, tabs, h_act, n_sub, s[S_T_S], duty_pct)
         s[S_PRESSURE_BAR] = p_c
         mechanics_step(s, m, conv, wot, p_c, throttle_pct, grade_pct, brake_nm)
+
+
+@njit(cache=True, error_model="numpy")
+def plant_steps_tracked(s, m, conv, wot, x, c, tabs, h_act, n_sub, duty_pct, throttle_pct, grade_pct, brake_nm,
+                        n_steps, lagged, lag_gain):
+    """``plant_steps``, and after every step a first-order lag ``lagged[0] += lag_gain (P_c - lagged[0])`` on the
+    step's P_c (bar): the rig transducer's lag (``pressure_sensor.PressureSensor.track``) without a call per step."""
+    for _ in range(n_steps):
+        p_c = actuator_step(x, c, tabs, h_act, n_sub, s[S_T_S], duty_pct)
+        s[S_PRESSURE_BAR] = p_c
+        mechanics_step(s, m, conv, wot, p_c, throttle_pct, grade_pct, brake_nm)
+        lagged[0] += lag_gain * (s[S_PRESSURE_BAR] - lagged[0])
