@@ -23,13 +23,16 @@ class DurationHistogramUs:
         self._counts = np.zeros(range_us + 1, dtype=np.int64)  # the top bin holds everything beyond range_us
         self.count = 0
         self.max_us = 0.0
+        self._lowest, self._highest = len(self._counts), -1  # the occupied bins lie within these
 
     def add(self, duration_us: float) -> None:
         """Count one duration (µs); a non-finite value is a caller's bug (ValueError)."""
         if not math.isfinite(duration_us):
             raise ValueError(f"duration must be finite, got {duration_us} µs")
         top = len(self._counts) - 1
-        self._counts[min(top, max(0, int(round(duration_us))))] += 1
+        index = min(top, max(0, int(round(duration_us))))
+        self._counts[index] += 1
+        self._lowest, self._highest = min(self._lowest, index), max(self._highest, index)
         self.count += 1
         if duration_us > self.max_us:
             self.max_us = duration_us
@@ -45,6 +48,7 @@ class DurationHistogramUs:
         bins = np.clip(np.rint(durations), 0, top).astype(np.int64)  # rint: round half to even, as round()
         occupied, counts = np.unique(bins, return_counts=True)  # periods fill a few bins of the 250,001
         self._counts[occupied] += counts
+        self._lowest, self._highest = min(self._lowest, int(occupied[0])), max(self._highest, int(occupied[-1]))
         self.count += int(durations.size)
         self.max_us = max(self.max_us, float(durations.max()))
 
@@ -54,7 +58,7 @@ class DurationHistogramUs:
 
     def _occupied(self) -> tuple[np.ndarray, np.ndarray]:
         """The non-empty bins and their cumulative counts (the cumulative sum over all bins, at those bins)."""
-        occupied = np.flatnonzero(self._counts)
+        occupied = np.flatnonzero(self._counts[self._lowest:self._highest + 1]) + self._lowest
         return occupied, np.cumsum(self._counts[occupied])
 
     def _quantile_us(self, q: float, occupied: np.ndarray, cumulative: np.ndarray) -> float:

@@ -272,8 +272,9 @@ class FleetEngine:
         brake = np.zeros(n_cycles)
         engine = plant.parts.engine
         a = engine.p.estimate_random_nm
-        uniform = engine._rng.uniform  # the engine's own stream (random.Random), one draw per publish
-        noise = np.array([uniform(-a, a) for _ in range(n_cycles + 1)]) if a else np.zeros(n_cycles + 1)
+        # the engine's own stream, one draw per publish: random.Random.uniform(-a, a) is -a + (a - -a) * random()
+        draw, low, span = engine._rng.random, -a, a - -a
+        noise = np.array([low + span * draw() for _ in range(n_cycles + 1)]) if a else np.zeros(n_cycles + 1)
         plant_params = np.zeros(vk.PLANT_PARAMS)
         plant_params[[vk.N_TIMEOUT, vk.N_PERIOD, vk.N_RATIO, vk.N_TIRE, vk.N_GAIN_ERROR, vk.N_BIAS, vk.N_OIL,
                       vk.N_STEP, vk.N_TRANS_EVERY, vk.N_TRUTH, vk.N_GEAR]] = (
