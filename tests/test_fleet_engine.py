@@ -53,6 +53,12 @@ def test_monte_carlo_draws_equal_the_python_nodes(engines):
     ("slip-steps", "play-model.yaml", {}, None),                            # unscheduled model with play
     ("initial-error", None, {"observer": {"init_from_predictor": False}}, None),
     ("passenger-load", None, {"diagnosis": {"enabled": False}}, None),     # no monitor
+    ("paper-combined", "unscheduled-model.yaml", {"observer": {"robust_design": "blockdiag"}}, None),
+    ("slip-steps", None, {"tcu": {"command_plausibility": {"enabled": False}, "duty_max_pct": 90.0}}, None),
+    # a rate limit no car keeps: frames rejected by plausibility, E2E INVALID and back, fail-safe entries
+    ("slip-steps", None, {"tcu": {"plausibility": {"engine_speed_rate_max_rpm_per_s": 400.0},
+                                  "e2e": {"window_size": 4, "min_ok_state_init": 2, "min_ok_state_invalid": 3}}},
+     None),
 ])
 def test_scenarios_equal_the_python_nodes(engines, scenario_name, config_file, overrides, variations):
     cfg = load_bench_config(str(CONFIGS / config_file) if config_file else None)
@@ -63,6 +69,16 @@ def test_scenarios_equal_the_python_nodes(engines, scenario_name, config_file, o
         scenario = dataclasses.replace(scenario, variations=variations)
     python, fleet = engines
     _assert_same_run(python.run(cfg, scenario), fleet.run(cfg, scenario))
+
+
+def test_rejected_frames_and_fail_safe_are_exercised(engines):
+    """The rate-limit case above is not vacuous: frames rejected, E2E left VALID, the fail-safe entered."""
+    cfg = with_overrides(load_bench_config(), {"tcu": {"plausibility": {"engine_speed_rate_max_rpm_per_s": 400.0}}},
+                         "test")
+    summary = engines[1].run(cfg, dataclasses.replace(load_scenario("slip-steps"), duration_s=5.0)).summary
+    assert summary["frames"]["rejected_by_reason"].get("plausibility", 0) > 0
+    assert summary["e2e"]["failsafe_entries"] > 0
+    assert summary["e2e"]["messages"]["PT_Speeds"]["transitions"] > 2
 
 
 def test_runs_the_kernel_does_not_take_go_to_the_python_nodes(engines):
