@@ -1,6 +1,7 @@
 """Compile the plant kernels into numba's on-disk cache: ``python -m plant_sim.warm_kernels``.
 
-The Makefile's venv step runs it after the install, so a run never pays the compile (about 5 s here);
+The Makefile's venv step runs it after the install (through ``hil.engines.warm_kernels``, with the TCU's and the
+batch engine's), so a run never pays the compile (about 5 s here);
 where the cache is cold anyway (an edited kernel source), ``Plant`` and ``ActuatorStepper`` compile when
 they are built, before the first cycle. Also fills the PWM-table cache for the nominal actuator. Exercises
 every entry point the plant's classes call: the plant step (averaged and switching solenoid), the

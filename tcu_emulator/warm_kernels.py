@@ -1,8 +1,8 @@
 """Compile the TCU's kernels into numba's on-disk cache: ``python -m tcu_emulator.warm_kernels``.
 
-The Makefile's venv step runs it (with ``plant_sim.warm_kernels``), so a run never pays the compile; where the cache
-is cold anyway (an edited kernel source), each TCU object compiles its kernel when it is built, before the first
-cycle. Each kernel is called once with the argument types the TCU's classes give it (float64 arrays, int64 gear
+The Makefile's venv step runs it (through ``hil.engines.warm_kernels``, with the plant's), so a run never pays the
+compile; where the cache is cold anyway (an edited kernel source), each TCU object compiles its kernel when it is
+built, before the first cycle. Each kernel is called once with the argument types the TCU's classes give it (float64 arrays, int64 gear
 and sub-step counts, bool flags, float scalars); numba's cache is keyed by those types, not by the shapes.
 """
 from __future__ import annotations
