@@ -179,3 +179,5 @@ def test_bench_quick_writes_its_figures(tmp_path):
         assert headline(data, key) >= 0, key
     assert 0 <= data["rt_deadline_miss_ratio"] <= 1
     assert data["realtime"]["cycles"] > 0 and data["floor"]["cycles"] > 0
+    # the 1,000-car Monte Carlo is the full bench's only; the batch's cars ran on its compiled path
+    assert data["montecarlo_1000x20s_wall_s"] is None and data["batch"]["engines_used"] == {"compiled": 16}

@@ -91,6 +91,16 @@ def bench_batch(cfg, config_path: str | None, draws: int, duration_s: float) -> 
             "wall_s": wall_s, "vehicle_s_per_s": draws * duration_s / wall_s}
 
 
+def bench_montecarlo(config_path: str | None, work_dir: str) -> float:
+    """``hil study montecarlo --draws 1000 --duration 20 --actuator-spread``, a fresh process, start to exit (s)."""
+    cmd = [sys.executable, "-m", "hil.cli", "study", "montecarlo", "--draws", "1000", "--duration", "20",
+           "--actuator-spread", "--out", os.path.join(work_dir, "montecarlo")] + (
+        ["--config", config_path] if config_path else [])
+    start = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=3600)
+    return time.perf_counter() - start
+
+
 def bench_start_to_exit(config_path: str | None, repeats: int, work_dir: str) -> dict:
     """``hil run --lockstep --duration 1``, a fresh process each time, from its start to its exit (s)."""
     cmd = [sys.executable, "-m", "hil.cli", "run", "--lockstep", "--duration", "1",
@@ -143,12 +153,15 @@ def bench_components(cfg, calls: int, repeats: int) -> dict:
 
 def run_bench(cfg, quick: bool, config_path: str | None = None) -> dict:
     duration_s, repeats, calls = (5.0, 3, 500) if quick else (30.0, 5, 2000)
-    # enough cars that the batch engine's set-up per chunk (~0.1 s) is not the figure
-    draws, draw_s, rt_s = (16, 2.0, 3.0) if quick else (64, 10.0, 20.0)
+    # enough cars that the pool's start and the set-up per chunk are not the figure (a car of 10 s takes ~12 ms
+    # on the compiled path: 64 of them, the count before it, were half set-up)
+    draws, draw_s, rt_s = (16, 2.0, 3.0) if quick else (400, 10.0, 20.0)
     with tempfile.TemporaryDirectory(prefix="hil-bench-") as work_dir:
         lockstep = bench_lockstep(cfg, duration_s, repeats, work_dir)
         components = bench_components(cfg, calls, repeats)
         batch = bench_batch(cfg, config_path, draws, draw_s)
+        # issue 12's Monte Carlo target, as hil study montecarlo runs it (1,000 cars of 20 s with actuator spread)
+        montecarlo = None if quick else bench_montecarlo(config_path, work_dir)
         start_to_exit = bench_start_to_exit(config_path, repeats, work_dir)
         realtime = floor_and_realtime(rt_s, os.path.join(work_dir, "realtime"), config_path)
     rt, floor = realtime["realtime"], realtime["floor"]
@@ -163,6 +176,7 @@ def run_bench(cfg, quick: bool, config_path: str | None = None) -> dict:
         "plant_compute_us": rt["plant_compute_us"],
         "startup_to_first_frame_s": rt["startup_to_first_frame_s"],
         "lockstep_start_to_exit_s": start_to_exit,
+        "montecarlo_1000x20s_wall_s": montecarlo,  # None with --quick
         "quick": quick,
         "machine": {"python": platform.python_version(), "platform": platform.platform(),
                     "cpus": os.cpu_count()},
@@ -197,6 +211,9 @@ def run_bench_cmd(args) -> int:
     print(f"batch ({batch['scenario']}, {batch['draws']} x {batch['sim_s_each']:g} s, {batch['workers']} workers): "
           f"{batch['vehicle_s_per_s']:.1f} vehicle-s per wall-s")
     print(f"hil run --lockstep --duration 1: start to exit median {result['lockstep_start_to_exit_s']['median']:.2f} s")
+    if result["montecarlo_1000x20s_wall_s"] is not None:
+        print(f"hil study montecarlo --draws 1000 --duration 20 --actuator-spread: "
+              f"{result['montecarlo_1000x20s_wall_s']:.1f} s start to exit")
     print(f"real time over {rt['bus']}, {rt['duration_s']:g} s: |period deviation| p99 "
           f"{result['rt_period_dev_us']['p99']:.0f} us vs the bare loop's {result['floor_period_dev_us']['p99']:.0f} us "
           f"(x{result['rt_to_floor_p99_ratio']:.2f}), deadline misses {rt['deadline_misses']} of "
@@ -212,7 +229,8 @@ def run_bench_cmd(args) -> int:
 
 def add_subparser(subparsers) -> None:
     p = subparsers.add_parser("bench", help="how fast the bench runs here: lockstep, batch, real time, start-up")
-    p.add_argument("--quick", action="store_true", help="fewer, shorter repeats (~25 s instead of ~2 min here)")
+    p.add_argument("--quick", action="store_true", help="fewer, shorter repeats, no 1,000-car Monte Carlo (~25 s "
+                                                        "instead of ~90 s here)")
     p.add_argument("--json", metavar="FILE", help="write the figures as JSON")
     p.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
     p.set_defaults(func=run_bench_cmd)
