@@ -18,7 +18,7 @@ the prediction without a bump. At a scheduling point the prediction is exactly t
 The observers keep their design on the reference model (DESIGN.md §4); they get the input ``v`` that makes the
 reference model's static pressure equal the scheduled one (each point's ``v`` times its static gain over the
 reference's, blended), so their actuator model has the scheduled model's steady state and the reference's
-dynamics. numpy-free, plain floats: runs in the 100 Hz TCU process.
+dynamics. Every point's predictor runs in one bank (``predictor_bank``, a numba kernel): the 100 Hz TCU process.
 """
 from __future__ import annotations
 

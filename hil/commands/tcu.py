@@ -1,6 +1,7 @@
 """``hil tcu``: the TCU node alone in real time, e.g. against a real plant or rig on can0.
 
-This process imports neither ``plant_sim`` nor scipy nor ``tcu_design`` (a test checks its real import set).
+This process imports neither ``plant_sim`` nor ``tcu_design``, and of scipy only what numba's BLAS probe loads with
+the TCU's kernels (a test checks its real import set against a bare numba process's).
 Like a production TCU flashed with its calibration, it never runs the observer design: it reads its observer
 and Kalman designs from a design file, ``--observer-design FILE`` or else the config's ``observer.design_file``.
 Without one it stops before opening the bus, in one line naming ``hil design-observer`` (which writes the
