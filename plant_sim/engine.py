@@ -65,6 +65,15 @@ class Engine:
         noise = self._rng.uniform(-p.estimate_random_nm, p.estimate_random_nm) if p.estimate_random_nm else 0.0
         return (1.0 + p.estimate_gain_error) * torque_nm + p.estimate_bias_nm + noise
 
+    def estimate_noise_nm(self, n: int) -> list[float]:
+        """The random errors (N m) of the next ``n`` ``estimate_nm`` calls, drawn now from the same stream (it moves
+        on as those calls would move it): ``random.Random.uniform(-a, a)`` is ``-a + (a - -a) * random()``."""
+        a = self.p.estimate_random_nm
+        if not a:
+            return [0.0] * n
+        draw, low, span = self._rng.random, -a, a - -a
+        return [low + span * draw() for _ in range(n)]
+
 
 def idle_speed_radps(p: EngineParams) -> float:
     return p.idle_speed_rpm / RADPS_TO_RPM

@@ -230,6 +230,15 @@ class Plant:
     def pressure_bar(self, value: float) -> None:
         self._s[S_PRESSURE_BAR] = value
 
+    @property
+    def kernel_arrays(self) -> tuple:
+        """``plant_steps``'s first nine arguments for the engaged gear: the mechanics state and constants, the
+        converter and full-load tables, the actuator state, constants and tables, its sub-step (s) and count; the
+        states are updated in place by the kernel."""
+        parts, actuator = self.parts, self.actuator
+        return (self._s, parts.constants, parts.converter.tables, parts.engine.full_load, actuator.x,
+                actuator.constants, actuator.tables, actuator.sub_step_s, actuator.n_sub)
+
     def set_gear(self, gear: int) -> None:
         """Change the engaged gear (instantaneous shift; turbine speed follows the vehicle)."""
         if gear == self.parts.gear:

@@ -97,9 +97,9 @@ class PlantNode:
         self.stamp = stamp  # stamp(t_s): timestamp (s) of a frame sent at node time t_s (s)
         # a command outside the DBC (duty beyond 0-100 %, a mode not in TccMode's table) is rejected (plausibility)
         # BENCH_Control (a script, a panel, the dashboard) overrides throttle, grade and gear while in force
+        self.command_ranges = DbcRanges([codec.spec(MSG_TCC_COMMAND), codec.spec(MSG_BENCH_CONTROL)])
         self.receiver = codec.receiver([MSG_TCC_COMMAND, MSG_BENCH_CONTROL], sends=messages.PLANT_SENDS,
-                                       plausibility=DbcRanges([codec.spec(MSG_TCC_COMMAND),
-                                                               codec.spec(MSG_BENCH_CONTROL)]).problem)
+                                       plausibility=self.command_ranges.problem)
         self.overrides = ControlOverrides()
         self.speeds_sender = codec.sender(MSG_SPEEDS)
         self.torque_sender = codec.sender(MSG_ENGINE_TORQUE)

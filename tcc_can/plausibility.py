@@ -27,6 +27,10 @@ class DbcRanges:
                     checks.append((signal.name, signal.minimum, signal.maximum, choices))
             self._checks[spec.name] = tuple(checks)
 
+    def checks(self, name: str) -> tuple:
+        """Message ``name``'s checks: ``(signal, minimum | None, maximum | None, value table | None)`` each."""
+        return self._checks.get(name, ())
+
     def problem(self, name: str, values: dict) -> str | None:
         for signal, lo, hi, choices in self._checks.get(name, ()):
             value = values[signal]

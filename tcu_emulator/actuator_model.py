@@ -231,6 +231,11 @@ class Predictor:
         """The linear part's input of the last ``step`` or ``reset`` (%)."""
         return self._bank.input_v
 
+    @property
+    def bank(self) -> PredictorBank:
+        """The bank of one model behind it."""
+        return self._bank
+
     def reset(self, pressure_bar: float | None = 0.0, duty_pct: float = 60.0) -> None:
         """Set the state as if ``duty_pct`` had been applied forever and the output were ``pressure_bar``.
 

@@ -163,6 +163,16 @@ class AdaptiveEstimator:
         return p
 
     @property
+    def kernel_arrays(self) -> tuple:
+        """(phi, gamma_v, gamma_f, gain, params, steady) as ``adaptive_step`` / ``adaptive_reset`` take them."""
+        return (self._phi, self._gv, self._gf, self._k, self._params, self._steady)
+
+    @property
+    def kernel_state(self) -> np.ndarray:
+        """The state the kernels update in place (``adaptive_step``'s layout)."""
+        return self._state
+
+    @property
     def x(self) -> list[float]:
         """The filter's state ``[y rad/s, x2 bar, x3 bar/s, delta bar]`` (torque-equivalent pressure)."""
         return [float(v) for v in self._state[k.S_Y:k.S_DELTA + 1]]

@@ -44,6 +44,11 @@ class CommandPlausibility:
         self.entries = 0
 
     @property
+    def decay_per_cycle(self) -> float:
+        """The modelled coil's exp(-cycle / tau): how much of the last expected current one cycle keeps."""
+        return self._decay
+
+    @property
     def expected_min_A(self) -> float:
         """The lowest coil current (A) the commands of the latency window lead to."""
         return min(self._expected_A)

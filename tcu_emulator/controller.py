@@ -8,25 +8,12 @@ the TCU's command-loss plausibility, ``tcu_emulator.command_plausibility``). The
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
+from tcu_emulator.calibration import SlipControllerParams
 from tcu_emulator.kernels import control as k
 
-
-@dataclass(frozen=True)
-class SlipControllerParams:
-    kp_bar_per_rpm: float = field(default=0.004, metadata={"min": 0.0, "max": 1.0})
-    ki_bar_per_rpm_s: float = field(default=0.02, metadata={"min": 0.0, "max": 10.0})
-    pressure_min_bar: float = field(default=-1.0, metadata={"min": -5.0, "max": 0.0})
-    pressure_max_bar: float = field(default=4.0, metadata={"min": 0.0, "max": 10.0})
-    feedforward: bool = True
-    # cascade (paper's "precise feedback control"): an inner PI closes on the *estimated* pressure
-    cascade: bool = False
-    inner_kp: float = field(default=0.3, metadata={"min": 0.0, "max": 10.0})        # bar per bar
-    inner_ki_per_s: float = field(default=4.0, metadata={"min": 0.0, "max": 100.0})  # bar per bar s
-    inner_correction_max_bar: float = field(default=1.0, metadata={"min": 0.0, "max": 5.0})
+__all__ = ["PressureLoop", "SlipController", "SlipControllerParams", "controller_params"]
 
 
 def controller_params(p: SlipControllerParams) -> np.ndarray:
@@ -49,6 +36,11 @@ class SlipController:
         self._integral = np.zeros(1)
         # compiles the kernel (or loads it from numba's cache) now, not in the first cycle
         k.slip_controller_step(self._params, np.zeros(1), 0.0, 0.0, 0.0, 0.01, False)
+
+    @property
+    def kernel_params(self) -> np.ndarray:
+        """The parameters as the control kernels take them (``controller_params``; read-only)."""
+        return self._params
 
     @property
     def integral_bar(self) -> float:

@@ -77,6 +77,16 @@ class ActuatorMonitor:
                                      float(w_radps2), float(slip_radps), float(pressure_bar))]
 
     @property
+    def kernel_arrays(self) -> tuple:
+        """(bounds by gear, confirm cycles) as ``monitor_step`` takes them (read-only)."""
+        return (self._bounds, self.confirm_cycles)
+
+    @property
+    def kernel_state(self) -> np.ndarray:
+        """The state ``monitor_step`` updates in place (``control``'s ``M_*`` layout)."""
+        return self._state
+
+    @property
     def state(self) -> str:
         return STATES[int(self._state[k.M_STATE])]
 

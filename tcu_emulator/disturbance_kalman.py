@@ -77,5 +77,15 @@ class DisturbanceKalman:
         self.pressure_bar = other.pressure_bar
 
     @property
+    def kernel_arrays(self) -> tuple:
+        """(phi, gamma, gain, d) as ``kalman_step`` and ``kalman_reset`` take them (read-only)."""
+        return (self._phi, self._gamma, self._k, self._d)
+
+    @property
+    def kernel_state(self) -> np.ndarray:
+        """The state the kernels update in place (``kalman_step``'s layout)."""
+        return self._state
+
+    @property
     def disturbance_radps2(self) -> float:
         return float(self._state[3])

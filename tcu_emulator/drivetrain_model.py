@@ -16,36 +16,16 @@ model, which the robust, Luenberger and Kalman estimators use); the adaptive est
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 
+from tcu_emulator.calibration import DrivetrainCalibration
 from tcu_emulator.kernels import drivetrain as kernels
 from tcu_emulator.kernels.drivetrain import damping_fade
 
 __all__ = ["DrivetrainCalibration", "DrivetrainModel", "damping_fade"]
 
 RADPS_TO_RPM = 60.0 / (2.0 * math.pi)
-
-
-@dataclass(frozen=True)
-class DrivetrainCalibration:
-    """Nominal values the TCU is calibrated with (not the plant's truth)."""
-
-    engine_inertia_kgm2: float = field(default=0.2, metadata={"min": 0.01, "max": 2.0})
-    vehicle_inertia_by_gear_kgm2: tuple[float, ...] = (1.04, 3.45, 8.01, 15.74)  # at the turbine, 1400 kg
-    clutch_gain_nm_per_bar: float = field(default=27.5, metadata={"min": 1.0, "max": 200.0})
-    damping_nms_per_rad: float = field(default=1.0, metadata={"min": 0.0, "max": 10.0})
-    damping_fade_bar: float = field(default=0.2, metadata={"min": 1e-3, "max": 2.0})  # damping fades in below
-    # converter calibration: speed ratio grid, K [rpm/sqrt(N m)], torque ratio (drive side only)
-    converter_speed_ratio: tuple[float, ...] = ()
-    converter_k_rpm_per_sqrt_nm: tuple[float, ...] = ()
-    converter_torque_ratio: tuple[float, ...] = ()
-    # road load at the turbine in N m: a0 + a2 * v^2 (v in m/s) divided by overall ratio
-    road_load_a0_n: float = 180.0    # m g f_r, 1400 kg, f_r 0.013
-    road_load_a2_n_per_mps2: float = 0.40  # 0.5 rho C_d A
-    tire_radius_m: float = 0.30
-    overall_ratio_by_gear: tuple[float, ...] = (11.487, 6.180, 4.042, 2.878)
 
 
 class DrivetrainModel:
@@ -71,6 +51,12 @@ class DrivetrainModel:
         self.feedforward_pressure_bar(100.0, 90.0, 50.0, 10.0, 1)
         self.known_slip_dynamics(100.0, 90.0, 50.0, 10.0, 1)
         self.converter_torques(100.0, 90.0)
+
+    @property
+    def kernel_arrays(self) -> tuple:
+        """(cal, speed-ratio grid, capacity, torque ratio, inertia by gear, ratio by gear) as the drivetrain
+        kernels take them (read-only)."""
+        return (self._cal, self._sr, self._capacity, self._tr, self._inertia, self._ratio)
 
     def converter_torques(self, w_e_radps: float, w_t_radps: float) -> tuple[float, float]:
         """Impeller and turbine torque (N m) in drive; 0 when the engine does not drive the turbine."""

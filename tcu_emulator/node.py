@@ -22,7 +22,7 @@ reset; not a fail-safe) while the estimators run on. Without one ``GearRequest``
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import can
@@ -30,13 +30,13 @@ import numpy as np
 
 from tcc_can import messages
 from tcc_can.bench_control import ControlOverrides
-from tcc_can.e2e import STATES, VALID, E2EStateMachine, E2ESupervisionParams
+from tcc_can.e2e import STATES, VALID, E2EStateMachine
 from tcc_can.enums import ObserverStatus, TccMode
-from tcu_emulator.command_plausibility import CommandPlausibility, CommandPlausibilityParams
+from tcu_emulator.calibration import TcuParams
+from tcu_emulator.command_plausibility import CommandPlausibility
 from tcu_emulator.diagnosis import STATE_CODES as DIAG_STATE_CODES
 from tcu_emulator.kernels.control import inverse_map_duty_pct
-from tcu_emulator.plausibility import InputPlausibility, InputPlausibilityLimits
-from tcu_emulator.shift_schedule import ShiftScheduleParams
+from tcu_emulator.plausibility import InputPlausibility
 from tcu_emulator.signal_columns import LUENBERGER, PUBLISHED, ROBUST, column_names, log_only_estimators
 
 RADPS_PER_RPM = 2.0 * math.pi / 60.0
@@ -53,22 +53,6 @@ MSG_OBSERVER = messages.OBSERVER
 
 E2E_STATE_CODES = {name: i for i, name in enumerate(STATES)}  # 0 NODATA, 1 INIT, 2 VALID, 3 INVALID
 SUPERVISED_MESSAGES = (MSG_SPEEDS, MSG_ENGINE_TORQUE)  # what control and estimation use
-
-
-@dataclass(frozen=True)
-class TcuParams:
-    cycle_s: float = field(default=0.01, metadata={"min": 0.001, "max": 0.1})
-    input_timeout_cycles: int = field(default=5, metadata={"min": 1, "max": 100})
-    # PT_TransStatus comes every 10 cycles: older than this, the model's reference oil temperature is used
-    oil_temp_timeout_cycles: int = field(default=30, metadata={"min": 1, "max": 1000})
-    duty_min_pct: float = field(default=0.0, metadata={"min": 0.0, "max": 100.0})
-    duty_max_pct: float = field(default=100.0, metadata={"min": 0.0, "max": 100.0})
-    e2e: E2ESupervisionParams = E2ESupervisionParams()
-    plausibility: InputPlausibilityLimits = InputPlausibilityLimits()  # what a car can have (E2E-valid inputs)
-    # the solenoid current read-back against the commanded duty: a lost command holds the slip integrator
-    command_plausibility: CommandPlausibilityParams = CommandPlausibilityParams()
-    # the gear and lock-up schedules, used where a scenario lets the TCU shift (tcu_emulator.shift_schedule)
-    shift_schedule: ShiftScheduleParams = ShiftScheduleParams()
 
 
 class InverseStaticMap:
@@ -208,6 +192,11 @@ class TcuNode:
         self.pressure_pred_bar = 0.0
         self._append_row = signal_sink.append
         signal_sink.start(self.columns)  # last: a node that fails to build leaves no log behind
+
+    @property
+    def scheduled(self) -> bool:
+        """Whether the predictor (and the inverse map) is scheduled by the oil temperature."""
+        return self._schedule is not None
 
     def static_pressure_bar(self, duty_pct: float) -> float:
         """The TCU's model's steady-state pressure (bar) at a constant duty (%): the scheduled one's if scheduled."""

@@ -191,6 +191,17 @@ class RobustObserver:
         self.pressure_bar = other.pressure_bar
 
     @property
+    def kernel_arrays(self) -> tuple:
+        """What ``robust_observer_step`` takes besides the state: (constants, sub-steps, linear hold, switching, d)
+        and the actuator row ``robust_observer_reset`` takes (read-only)."""
+        return (self._const, self.substeps, self._linear, self._switching, self._d, self._actuator)
+
+    @property
+    def kernel_state(self) -> np.ndarray:
+        """The state the kernels update in place (``observer_step``'s layout)."""
+        return self._state
+
+    @property
     def innovation_radps(self) -> float:
         """y - x1 after the last step (rad/s)."""
         return float(self._state[INNOVATION])

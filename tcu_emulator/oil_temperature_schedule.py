@@ -132,6 +132,11 @@ class ScheduledPredictor:
         """The reference model's input (%) giving the scheduled static pressure, of the last step or reset."""
         return self._bank.input_v
 
+    @property
+    def bank(self) -> PredictorBank:
+        """The bank of every point's model behind it."""
+        return self._bank
+
     def set_oil_temp_degC(self, oil_temp_degC: float) -> bool:
         """Schedule by ``oil_temp_degC`` (degC) from now on; True if that changed the weights."""
         if oil_temp_degC == self.oil_temp_degC:

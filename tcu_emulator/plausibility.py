@@ -94,6 +94,16 @@ class InputPlausibility:
         self._curve_t = list(limits.engine_full_load_torque_nm)
         self._curve_max = max(self._curve_t)
 
+    @property
+    def dbc_ranges(self) -> DbcRanges:
+        """The DBC range and value-table checks run before the physical ones."""
+        return self._dbc
+
+    @property
+    def full_load_curve(self) -> tuple[list[float], list[float], float]:
+        """The envelope's curve: engine speeds (rpm), torques (N m), and its maximum (N m)."""
+        return self._curve_n, self._curve_t, self._curve_max
+
     def full_load_torque_nm(self, engine_speed_rpm: float) -> float:
         """The envelope's curve at ``engine_speed_rpm`` (linear, held beyond the table's ends)."""
         n, t = self._curve_n, self._curve_t

@@ -61,6 +61,16 @@ class PredictorBank:
         bank_step(self._a, self._b, self._order, self._poly, self._limits, self._state.copy(), self._play.copy(),
                   self._y.copy(), self._v.copy(), self._gain_ratio, 0, 0.0, 60.0)
 
+    @property
+    def kernel_arrays(self) -> tuple:
+        """(a, b, order, poly, limits, gain ratio) as ``bank_step`` / ``bank_reset`` take them (read-only)."""
+        return (self._a, self._b, self._order, self._poly, self._limits, self._gain_ratio)
+
+    @property
+    def kernel_state(self) -> tuple:
+        """(IIR states, play outputs, last outputs, last inputs): the arrays the kernels update in place."""
+        return (self._state, self._play, self._y, self._v)
+
     def set_weights(self, i: int, w: float) -> None:
         """Blend ``(1 - w)`` of point ``i`` with ``w`` of point ``i + 1`` (``w == 0``: point ``i`` alone)."""
         self._i, self._w = int(i), float(w)

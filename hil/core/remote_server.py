@@ -31,6 +31,9 @@ import sys
 import threading
 from urllib.parse import unquote, urlsplit
 
+# isort: off
+import hil.core.python_can  # noqa: F401  # first: the server writes no MF4 (asammdf, pandas: ~0.35 s, ~60 MB)
+# isort: on
 import can
 from can_remote.protocol import RemoteProtocolBase  # type: ignore[import-untyped]  # no type information
 from can_remote.server import (  # type: ignore[import-untyped]

@@ -18,9 +18,7 @@ from hil.core.config_loader import (
     read_config_file,
     resolve_path,
 )
-from tcu_emulator.controller import SlipControllerParams
-from tcu_emulator.drivetrain_model import DrivetrainCalibration
-from tcu_emulator.node import TcuParams
+from tcu_emulator.calibration import DrivetrainCalibration, SlipControllerParams, TcuParams
 
 PLANT_SECTIONS = ("plant", "plant_node", "variations")  # what the TCU side leaves to the bench
 

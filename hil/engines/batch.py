@@ -80,13 +80,15 @@ class BatchEngine:
         self._models: dict[str, tuple[IdentifiedActuator, OilTemperatureSchedule | None]] = {}
         self._designs: dict[tuple, EstimatorDesigns] = {}
 
-    def _model(self, cfg: BenchConfig) -> tuple[IdentifiedActuator, OilTemperatureSchedule | None]:
+    def model_and_schedule(self, cfg: BenchConfig) -> tuple[IdentifiedActuator, OilTemperatureSchedule | None]:
+        """The TCU's model file of ``cfg``, read once per engine."""
         path = cfg.actuator_model_file
         if path not in self._models:
             self._models[path] = tcu_assembly.load_tcu_model_and_schedule(cfg)
         return self._models[path]
 
-    def _design(self, cfg, model: IdentifiedActuator | None) -> EstimatorDesigns:
+    def designs(self, cfg, model: IdentifiedActuator | None) -> EstimatorDesigns:
+        """The observer designs of ``cfg`` (a ``design`` function for ``build_tcu_node``), made once per engine."""
         # what the designs depend on (hil.core.design_cache.design_key, the model file read once above)
         key = (cfg.actuator_model_file, repr(cfg.tcu), repr(cfg.calibration), repr(cfg.observer), repr(cfg.adaptive))
         if key not in self._designs:
@@ -107,9 +109,9 @@ class BatchEngine:
         node_params = dataclasses.replace(cfg.plant_node, pressure_sensor=dataclasses.replace(
             cfg.plant_node.pressure_sensor, publish=False))
         plant_node = build_plant_node(cfg, scenario, channel.open(), codec, node_params=node_params)
-        model, schedule = self._model(cfg)
+        model, schedule = self.model_and_schedule(cfg)
         tcu = tcu_assembly.build_tcu_node(cfg, scenario, channel.open(), codec, sink, model=model, schedule=schedule,
-                                          design=self._design)
+                                          design=self.designs)
         clock = SimClock(0.0)
         scheduler = PeriodicScheduler(period, clock, t0_s=0.0)  # the lockstep run's times, to the last bit
         n_cycles = int(round(scenario.duration_s / period))

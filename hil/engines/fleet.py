@@ -112,13 +112,13 @@ class _TcuPack:
         self._adaptive(est.get(ADAPTIVE), n_gears)
         if self.problem:
             return
-        linear = {o._linear for e in (est[ROBUST], est[LUENBERGER]) for o in e.by_gear.values()}
+        linear = {o.kernel_arrays[2] for e in (est[ROBUST], est[LUENBERGER]) for o in e.by_gear.values()}
         if len(linear) != 1:
             self.problem = "observers with different hold rules"
             return
-        bank = tcu.predictor._bank
-        ref = tcu.reference_predictor._bank if tcu.reference_predictor is not None else bank
-        scheduled = tcu._schedule is not None
+        bank = tcu.predictor.bank
+        ref = tcu.reference_predictor.bank if tcu.reference_predictor is not None else bank
+        scheduled = tcu.scheduled
         if scheduled:
             models, which = tcu.predictor.schedule.models, tcu.predictor.which
             temps = np.array(tcu.predictor.schedule.temps_degC)
@@ -133,11 +133,12 @@ class _TcuPack:
         self.static_gain, self.temps = static_gain, temps
         plaus = tcu.plausibility
         lim = plaus.limits
+        curve_n, curve_t, curve_max = plaus.full_load_curve
         self.limits = np.array([lim.engine_speed_max_rpm, lim.turbine_speed_max_rpm, lim.vehicle_speed_max_kph,
                                 plaus.engine_step_max_rpm, lim.engine_drag_torque_nm, lim.engine_torque_margin_nm,
                                 lim.oil_temp_min_degC, lim.oil_temp_max_degC, plaus.slip_tolerance_rpm,
-                                plaus.n_gears, plaus._curve_max], dtype=float)
-        self.curve_n, self.curve_t = np.array(plaus._curve_n, dtype=float), np.array(plaus._curve_t, dtype=float)
+                                plaus.n_gears, curve_max], dtype=float)
+        self.curve_n, self.curve_t = np.array(curve_n, dtype=float), np.array(curve_t, dtype=float)
         e2e = p.e2e
         self.e2e = np.array([e2e.window_size, e2e.min_ok_state_init, e2e.max_error_state_init, e2e.min_ok_state_valid,
                              e2e.max_error_state_valid, e2e.min_ok_state_invalid, e2e.max_error_state_invalid],
@@ -157,20 +158,20 @@ class _TcuPack:
         values[vk.T_HAS_REF] = tcu.reference_predictor is not None
         values[vk.T_SCHEDULED] = scheduled
         values[[vk.T_CMD_ENABLED, vk.T_CMD_FULL_A, vk.T_CMD_DECAY, vk.T_CMD_TOLERANCE, vk.T_CMD_LATENCY,
-                vk.T_CMD_CONFIRM]] = (cc.p.enabled, cc.p.full_current_A, cc._decay, cc.p.tolerance_A,
+                vk.T_CMD_CONFIRM]] = (cc.p.enabled, cc.p.full_current_A, cc.decay_per_cycle, cc.p.tolerance_A,
                                       cc.p.latency_cycles, cc.p.confirm_cycles)
         values[vk.T_CONFIRM_CYCLES] = monitor.confirm_cycles if monitor is not None else 1
         self.tcu = values
         self.monitor = monitor is not None
-        self.bounds = monitor._bounds if monitor is not None else np.zeros((n_gears, 4))
-        self.monitor_state = monitor._state.copy() if monitor is not None else np.zeros(6)
+        self.bounds = monitor.kernel_arrays[0] if monitor is not None else np.zeros((n_gears, 4))
+        self.monitor_state = monitor.kernel_state.copy() if monitor is not None else np.zeros(6)
         self.confirm_s = monitor.confirm_s if monitor is not None else 0.0
-        self.ctl = tcu.controller._params
+        self.ctl = tcu.controller.kernel_params
         d = tcu.drivetrain
-        self.drivetrain = (d._cal, d._sr, d._capacity, d._tr, d._inertia, d._ratio)
+        self.drivetrain = d.kernel_arrays
         self.target = tcu.target_slip_rpm
-        self.command_plan = tcu.command_sender.quantiser._plan
-        self.tcu_checks = plaus._dbc._checks
+        self.command_plan = tcu.command_sender.quantiser.plan
+        self.tcu_checks = plaus.dbc_ranges
 
     def _gear_table(self, by_gear: dict, n_gears: int) -> np.ndarray:
         return np.array([1.0 if g in by_gear else 0.0 for g in range(1, n_gears + 1)])
@@ -183,19 +184,19 @@ class _TcuPack:
         if not all(isinstance(o, RobustObserver) for o in objs):
             self.problem = f"estimator {scheduled.name}: not a RobustObserver"
             return
-        self.arrays[key] = (np.array([o._const for o in objs]), np.array([o.substeps for o in objs], dtype=np.int64),
-                            np.array([float(o._switching) for o in objs]), np.array([o._actuator for o in objs]),
-                            np.array([o._d for o in objs]), self._gear_table(scheduled.by_gear, n_gears),
-                            scheduled.current._state.copy())
+        const, n_sub, _, switching, d, actuator = zip(*(o.kernel_arrays for o in objs))
+        self.arrays[key] = (np.array(const), np.array(n_sub, dtype=np.int64), np.array(switching, dtype=float),
+                            np.array(actuator), np.array(d), self._gear_table(scheduled.by_gear, n_gears),
+                            scheduled.current.kernel_state.copy())
 
     def _kalman(self, scheduled, n_gears: int) -> None:
         objs = self._first(scheduled.by_gear, n_gears)
         if not all(isinstance(o, DisturbanceKalman) for o in objs):
             self.problem = "estimator kf: not a DisturbanceKalman"
             return
-        self.arrays["kf"] = (np.array([o._phi for o in objs]), np.array([o._gamma for o in objs]),
-                             np.array([o._k for o in objs]), np.array([o._d for o in objs]),
-                             self._gear_table(scheduled.by_gear, n_gears), scheduled.current._state.copy())
+        phi, gamma, gain, d = zip(*(o.kernel_arrays for o in objs))
+        self.arrays["kf"] = (np.array(phi), np.array(gamma), np.array(gain), np.array(d),
+                             self._gear_table(scheduled.by_gear, n_gears), scheduled.current.kernel_state.copy())
 
     def _adaptive(self, scheduled, n_gears: int) -> None:
         if scheduled is None:  # the kernel's adaptive arrays unused: the Kalman filter's shapes
@@ -208,16 +209,15 @@ class _TcuPack:
         if not all(isinstance(o, AdaptiveEstimator) for o in objs):
             self.problem = "estimator adaptive: not an AdaptiveEstimator"
             return
-        self.arrays["ad"] = (np.array([o._phi for o in objs]), np.array([o._gv for o in objs]),
-                             np.array([o._gf for o in objs]), np.array([o._k for o in objs]),
-                             np.array([o._params for o in objs]), np.array([o._steady for o in objs]),
-                             self._gear_table(scheduled.by_gear, n_gears), scheduled.current._state.copy())
+        self.arrays["ad"] = (*(np.array(column) for column in zip(*(o.kernel_arrays for o in objs))),
+                             self._gear_table(scheduled.by_gear, n_gears), scheduled.current.kernel_state.copy())
 
 
 def _bank_arrays(bank):
     """A predictor bank's constants and fresh copies of its states (a vehicle starts from the built node's)."""
-    return (bank._a, bank._b, bank._order, bank._poly, bank._limits, bank._state.copy(), bank._play.copy(),
-            bank._y.copy(), bank._v.copy(), bank._gain_ratio)
+    a, b, order, poly, limits, gain_ratio = bank.kernel_arrays
+    state, play, y, v = (array.copy() for array in bank.kernel_state)
+    return (a, b, order, poly, limits, state, play, y, v, gain_ratio)
 
 
 class FleetEngine:
@@ -232,9 +232,9 @@ class FleetEngine:
         key = (cfg.actuator_model_file, repr(cfg.tcu), repr(cfg.controller), repr(cfg.calibration), repr(cfg.observer),
                repr(cfg.adaptive), repr(cfg.diagnosis), repr(scenario.target_slip_rpm), repr(scenario.tcu))
         if key not in self._tcu:
-            model, schedule = self.batch._model(cfg)
+            model, schedule = self.batch.model_and_schedule(cfg)
             tcu = tcu_assembly.build_tcu_node(cfg, scenario, SignalChannel().open(), codec, SignalStore(), model=model,
-                                              schedule=schedule, design=self.batch._design)
+                                              schedule=schedule, design=self.batch.designs)
             self._tcu[key] = _TcuPack(tcu, cfg, n_gears)
         return self._tcu[key]
 
@@ -273,10 +273,7 @@ class FleetEngine:
         throttle, grade = scenario.throttle().values(times), scenario.grade().values(times)
         brake = np.zeros(n_cycles)
         engine = plant.parts.engine
-        a = engine.p.estimate_random_nm
-        # the engine's own stream, one draw per publish: random.Random.uniform(-a, a) is -a + (a - -a) * random()
-        draw, low, span = engine._rng.random, -a, a - -a
-        noise = np.array([low + span * draw() for _ in range(n_cycles + 1)]) if a else np.zeros(n_cycles + 1)
+        noise = np.array(engine.estimate_noise_nm(n_cycles + 1))  # one draw per publish, from the engine's stream
         plant_params = np.zeros(vk.PLANT_PARAMS)
         plant_params[[vk.N_TIMEOUT, vk.N_PERIOD, vk.N_RATIO, vk.N_TIRE, vk.N_GAIN_ERROR, vk.N_BIAS, vk.N_OIL,
                       vk.N_STEP, vk.N_TRANS_EVERY, vk.N_TRUTH, vk.N_GEAR]] = (
@@ -288,9 +285,9 @@ class FleetEngine:
         for name, sender in ((messages.SPEEDS, plant_node.speeds_sender), (messages.ENGINE_TORQUE,
                              plant_node.torque_sender), (messages.TRANS_STATUS, plant_node.trans_sender),
                              (messages.PRESSURE_TRUE, plant_node.truth_sender)):
-            checks = pack.tcu_checks.get(name, ()) if name != messages.PRESSURE_TRUE else ()
-            rows.update({f"{name}.{k}": v for k, v in _plan(sender.quantiser._plan, checks).items()})
-        plant_checks = plant_node.receiver.plausibility.__self__._checks[messages.TCC_COMMAND]
+            checks = pack.tcu_checks.checks(name) if name != messages.PRESSURE_TRUE else ()
+            rows.update({f"{name}.{k}": v for k, v in _plan(sender.quantiser.plan, checks).items()})
+        plant_checks = plant_node.command_ranges.checks(messages.TCC_COMMAND)
         rows.update({f"{messages.TCC_COMMAND}.{k}": v for k, v in _plan(pack.command_plan, plant_checks).items()})
         wanted = {f"{m}.{s}": q for m, signals in SIGNAL_ROWS.items() for s, q in signals.items()}
         if set(rows) != set(wanted):
@@ -305,8 +302,6 @@ class FleetEngine:
         ob, lu, kf, ad = (pack.arrays[k] for k in ("ob", "lu", "kf", "ad"))
         ob_state, lu_state, kf_state, ad_state = ob[6].copy(), lu[6].copy(), kf[5].copy(), ad[7].copy()
         mon_state = pack.monitor_state.copy()
-        actuator = plant.actuator
-        parts = plant.parts
         target = pack.target.values(times)
         log = np.empty((n_cycles, vk.FIELDS))
         counters = np.zeros(vk.COUNTERS, dtype=np.int64)
@@ -314,8 +309,7 @@ class FleetEngine:
         map_p, map_d = np.zeros(len(pack.duty_grid)), np.zeros(len(pack.duty_grid))
         cal, sr, cap, tr, inertia, ratio = pack.drivetrain
         done = vk.run_vehicle(  # type: ignore[call-arg]  # numba's Dispatcher stub: (*args) is not typed
-            plant._s, parts.constants, parts.converter.tables, parts.engine.full_load, actuator.x, actuator.constants,
-            actuator.tables, actuator.sub_step_s, actuator.n_sub, plant_params, noise, throttle, grade, brake,
+            *plant.kernel_arrays, plant_params, noise, throttle, grade, brake,
             plan, choices, pack.e2e, pack.limits, pack.curve_n, pack.curve_t, pack.tcu, pack.ctl, cal, sr, cap, tr,
             inertia, ratio, *_bank_arrays(pack.bank), pack.static_gain, pack.temps, *_bank_arrays(pack.ref),
             pack.duty_grid, map_p, map_d, *ob[:6], lu[0], lu[1], lu[3], lu[4], lu[5], *kf[:5], *ad[:7],

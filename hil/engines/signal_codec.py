@@ -41,6 +41,11 @@ class SignalQuantiser:
         self.name = spec.name
         self.saturated = 0
 
+    @property
+    def plan(self) -> tuple:
+        """Per signal: name, conversion kind, scale, offset, raw range, DBC range (None: unlimited)."""
+        return self._plan
+
     def quantise(self, values: dict) -> dict:
         out = {}
         for name, kind, scale, offset, raw_min, raw_max, lo, hi in self._plan:
