@@ -303,3 +303,12 @@ def test_model_and_design_files_read_by_libyaml_give_safe_loads_objects(tmp_path
     assert repr(read_design_file(str(design))) == repr(yaml.safe_load(design.read_text()))
     for path in sorted((pathlib.Path(__file__).parent.parent / "configs").glob("actuator_model*.yaml")):
         assert repr(read_model_file(path)) == repr(yaml.safe_load(path.read_text())), path
+
+
+def test_reading_the_config_and_serving_the_bus_load_neither_numba_nor_asammdf():
+    """hil.core.tcu_config (every hil command reads it) loads no numba: the TCU's records are in
+    tcu_emulator.calibration, apart from its kernels; the bench's remote server loads no asammdf (it writes no MF4)."""
+    code = ("import sys\nimport hil.core.tcu_config, hil.core.remote_server, hil.commands.control\n"
+            "print(sorted(m for m in ('numba', 'asammdf', 'pandas', 'scipy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.strip() == "[]", out.stdout

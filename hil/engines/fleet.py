@@ -7,8 +7,8 @@ estimators ``est``, ``luen``, ``kf`` and optionally ``adaptive``, scheduled by g
 other it runs ``BatchEngine`` (the Python nodes) and says so in ``engine_used``. The nodes are built by the same
 assembly as in every engine, and their arrays (constants, states, quantiser plans, plausibility limits) handed to
 the kernel: the TCU's once per configuration and scenario, the plant's per vehicle. Those are the objects' own
-kernel arrays, read from their underscored attributes (no copy of their set-up logic here): a change to one of
-those classes' layouts breaks ``tests/test_fleet_engine.py`` loudly, not the figures silently. What is modelled is the
+kernel arrays (their ``kernel_arrays``/``kernel_state``, the arrays their own kernels take; no copy of their set-up
+logic here): a change to one of those layouts breaks ``tests/test_fleet_engine.py`` loudly, not the figures. What is modelled is the
 batch engine's (``hil.engines.batch``'s module doc): signals quantised by the DBC, no frames.
 """
 from __future__ import annotations
