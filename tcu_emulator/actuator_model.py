@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from tcu_emulator.predictor_bank import ModelPoint, PredictorBank
+from tcu_emulator.predictor_bank import BankPredictor, ModelPoint, PredictorBank
 
 __all__ = [
     "CONVENTIONS",
@@ -208,7 +208,7 @@ class IdentifiedActuator:
         return math.fsum(b) / math.fsum(a) * self.nonlinearity(duty_pct, model)
 
 
-class Predictor:
+class Predictor(BankPredictor):
     """Pure predictor: the identified discrete model run open loop at the model's sample time.
 
     ``step(duty_pct)`` applies the duty of this cycle and returns the predicted pressure in bar of
@@ -219,37 +219,11 @@ class Predictor:
     allocated per step). Identical, sample for sample, to ``scipy.signal.lfilter(b, a, v)``.
     """
 
-    __slots__ = ("_bank", "dt_s")
+    __slots__ = ()
 
     def __init__(self, model: IdentifiedActuator, which: str = "hammerstein") -> None:
-        self._bank = PredictorBank([model_point(model, which)])
-        self.dt_s = model.sample_time_s
+        super().__init__(PredictorBank([model_point(model, which)]), model.sample_time_s)
         self.reset()
-
-    @property
-    def input_v(self) -> float:
-        """The linear part's input of the last ``step`` or ``reset`` (%)."""
-        return self._bank.input_v
-
-    @property
-    def bank(self) -> PredictorBank:
-        """The bank of one model behind it."""
-        return self._bank
-
-    def reset(self, pressure_bar: float | None = 0.0, duty_pct: float = 60.0) -> None:
-        """Set the state as if ``duty_pct`` had been applied forever and the output were ``pressure_bar``.
-
-        Past inputs are ``v(duty_pct)`` and past outputs ``pressure_bar``. That is an exact equilibrium
-        when ``pressure_bar`` equals the model's static pressure for ``duty_pct`` (true for the default
-        0 bar at 60 % when ``u_off = 60``); otherwise the prediction relaxes to the static pressure with
-        the model's dynamics. ``pressure_bar=None`` uses the model's static pressure. The play operator
-        starts at ``duty_pct`` (the centre of its band).
-        """
-        self._bank.reset(pressure_bar, duty_pct)
-
-    def step(self, duty_pct: float) -> float:
-        """Advance one sample with this cycle's duty in %; returns the predicted pressure in bar."""
-        return self._bank.step(duty_pct)
 
 
 def model_point(model: IdentifiedActuator, which: str = "hammerstein") -> ModelPoint:

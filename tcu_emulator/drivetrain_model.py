@@ -50,7 +50,6 @@ class DrivetrainModel:
         # compiles the kernels (or loads them from numba's cache) now, not in the first cycle
         self.feedforward_pressure_bar(100.0, 90.0, 50.0, 10.0, 1)
         self.known_slip_dynamics(100.0, 90.0, 50.0, 10.0, 1)
-        self.converter_torques(100.0, 90.0)
 
     @property
     def kernel_arrays(self) -> tuple:

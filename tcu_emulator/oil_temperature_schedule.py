@@ -31,7 +31,7 @@ from typing import Any
 import yaml
 
 from tcu_emulator.actuator_model import IdentifiedActuator, actuator_from_dict, model_point
-from tcu_emulator.predictor_bank import PredictorBank
+from tcu_emulator.predictor_bank import BankPredictor, PredictorBank
 
 SCHEDULE_KEY = "oil_temperature_schedule"
 # the plant's default oil temperature, at which a model file without a schedule was identified (degC)
@@ -105,9 +105,10 @@ def _static_gain(model: IdentifiedActuator, which: str) -> float:
     return math.fsum(b) / math.fsum(a)
 
 
-class ScheduledPredictor:
+class ScheduledPredictor(BankPredictor):
     """The pure predictor of a scheduled model: :class:`actuator_model.Predictor`'s interface (``reset``, ``step``,
-    ``input_v``, ``dt_s``) plus ``set_oil_temp_degC`` and ``static_pressure_bar``.
+    ``input_v``, ``dt_s``) plus ``set_oil_temp_degC`` and ``static_pressure_bar``; ``reset`` and ``step`` run every
+    point's predictor (``reset(None, duty)``: each in its own steady state at the duty) and give the blend.
 
     ``reference``: the model the observers are designed on; ``input_v`` is the input of its linear part that
     gives the scheduled static pressure (module doc). Starts at the schedule's reference temperature.
@@ -115,27 +116,16 @@ class ScheduledPredictor:
 
     def __init__(self, schedule: OilTemperatureSchedule, reference: IdentifiedActuator,
                  which: str = "hammerstein") -> None:
-        self.schedule = schedule
-        self.which = which
         reference_gain = _static_gain(reference, which)
         if reference_gain == 0.0:
             raise ValueError("the reference model's static gain is 0: the observers' input cannot be scaled")
-        self._bank = PredictorBank([model_point(m, which) for m in schedule.models],
-                                   [_static_gain(m, which) / reference_gain for m in schedule.models])
-        self.dt_s = reference.sample_time_s
+        super().__init__(PredictorBank([model_point(m, which) for m in schedule.models],
+                                       [_static_gain(m, which) / reference_gain for m in schedule.models]),
+                         reference.sample_time_s)
+        self.schedule = schedule
+        self.which = which
         self.oil_temp_degC = math.nan
-        self._i, self._w = 0, 0.0
         self.set_oil_temp_degC(schedule.reference_oil_temp_degC)
-
-    @property
-    def input_v(self) -> float:
-        """The reference model's input (%) giving the scheduled static pressure, of the last step or reset."""
-        return self._bank.input_v
-
-    @property
-    def bank(self) -> PredictorBank:
-        """The bank of every point's model behind it."""
-        return self._bank
 
     def set_oil_temp_degC(self, oil_temp_degC: float) -> bool:
         """Schedule by ``oil_temp_degC`` (degC) from now on; True if that changed the weights."""
@@ -143,22 +133,13 @@ class ScheduledPredictor:
             return False
         self.oil_temp_degC = oil_temp_degC
         weights = self.schedule.weights(oil_temp_degC)
-        changed = weights != (self._i, self._w)
-        self._i, self._w = weights
+        changed = weights != self._bank.weights
         self._bank.set_weights(*weights)
         return changed
 
     def static_pressure_bar(self, duty_pct: float) -> float:
         """The scheduled model's steady-state pressure (bar) for a constant duty (%), at the current temperature."""
         models, which = self.schedule.models, self.which
-        i, w = self._i, self._w
+        i, w = self._bank.weights
         p = models[i].static_pressure_bar(duty_pct, which)
         return p if w == 0.0 else (1.0 - w) * p + w * models[i + 1].static_pressure_bar(duty_pct, which)
-
-    def reset(self, pressure_bar: float | None = 0.0, duty_pct: float = 60.0) -> None:
-        """Every point's predictor as ``Predictor.reset`` (``None``: each in its own steady state at the duty)."""
-        self._bank.reset(pressure_bar, duty_pct)
-
-    def step(self, duty_pct: float) -> float:
-        """Advance every point one sample with this cycle's duty (%); the blended prediction (bar)."""
-        return self._bank.step(duty_pct)

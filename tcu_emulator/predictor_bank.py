@@ -71,6 +71,11 @@ class PredictorBank:
         """(IIR states, play outputs, last outputs, last inputs): the arrays the kernels update in place."""
         return (self._state, self._play, self._y, self._v)
 
+    @property
+    def weights(self) -> tuple[int, float]:
+        """``(i, w)``: the blend of point ``i`` and ``i + 1`` in force."""
+        return self._i, self._w
+
     def set_weights(self, i: int, w: float) -> None:
         """Blend ``(1 - w)`` of point ``i`` with ``w`` of point ``i + 1`` (``w == 0``: point ``i`` alone)."""
         self._i, self._w = int(i), float(w)
@@ -93,3 +98,40 @@ class PredictorBank:
     def outputs_bar(self) -> list[float]:
         """Each point's prediction of the last step (bar)."""
         return [float(y) for y in self._y]
+
+
+class BankPredictor:
+    """A pure predictor over a :class:`PredictorBank`: ``reset``, ``step``, ``input_v``, ``bank`` and ``dt_s`` (s), the
+    interface the TCU node runs (``actuator_model.Predictor``: one model; ``oil_temperature_schedule.
+    ScheduledPredictor``: one per oil temperature, blended)."""
+
+    __slots__ = ("_bank", "dt_s")
+
+    def __init__(self, bank: PredictorBank, dt_s: float) -> None:
+        self._bank = bank
+        self.dt_s = dt_s
+
+    @property
+    def input_v(self) -> float:
+        """The linear part's input of the last ``step`` or ``reset`` (%)."""
+        return self._bank.input_v
+
+    @property
+    def bank(self) -> PredictorBank:
+        """The bank of models behind it."""
+        return self._bank
+
+    def reset(self, pressure_bar: float | None = 0.0, duty_pct: float = 60.0) -> None:
+        """Set the state as if ``duty_pct`` had been applied forever and the output were ``pressure_bar``.
+
+        Past inputs are ``v(duty_pct)`` and past outputs ``pressure_bar``. That is an exact equilibrium
+        when ``pressure_bar`` equals the model's static pressure for ``duty_pct`` (true for the default
+        0 bar at 60 % when ``u_off = 60``); otherwise the prediction relaxes to the static pressure with
+        the model's dynamics. ``pressure_bar=None`` uses each model's static pressure. The play operator
+        starts at ``duty_pct`` (the centre of its band).
+        """
+        self._bank.reset(pressure_bar, duty_pct)
+
+    def step(self, duty_pct: float) -> float:
+        """Advance one sample with this cycle's duty (%); returns the (blended) predicted pressure (bar)."""
+        return self._bank.step(duty_pct)

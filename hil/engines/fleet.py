@@ -305,7 +305,6 @@ class FleetEngine:
         target = pack.target.values(times)
         log = np.empty((n_cycles, vk.FIELDS))
         counters = np.zeros(vk.COUNTERS, dtype=np.int64)
-        floats = np.zeros(4)
         map_p, map_d = np.zeros(len(pack.duty_grid)), np.zeros(len(pack.duty_grid))
         cal, sr, cap, tr, inertia, ratio = pack.drivetrain
         done = vk.run_vehicle(  # type: ignore[call-arg]  # numba's Dispatcher stub: (*args) is not typed
@@ -313,7 +312,7 @@ class FleetEngine:
             plan, choices, pack.e2e, pack.limits, pack.curve_n, pack.curve_t, pack.tcu, pack.ctl, cal, sr, cap, tr,
             inertia, ratio, *_bank_arrays(pack.bank), pack.static_gain, pack.temps, *_bank_arrays(pack.ref),
             pack.duty_grid, map_p, map_d, *ob[:6], lu[0], lu[1], lu[3], lu[4], lu[5], *kf[:5], *ad[:7],
-            ob_state, lu_state, kf_state, ad_state, pack.bounds, mon_state, target, n_cycles, log, counters, floats)
+            ob_state, lu_state, kf_state, ad_state, pack.bounds, mon_state, target, n_cycles, log, counters)
         if counters[vk.K_ERROR_SIGNAL]:
             raise ValueError(f"cycle {done}: a signal's raw value outside its bits (quantiser row "
                              f"{counters[vk.K_ERROR_SIGNAL] - 1})")

@@ -276,9 +276,9 @@ def run_vehicle(  # noqa: PLR0913, PLR0912, PLR0915 -- one compiled loop takes e
         duty_grid, map_p, map_d,
         ob_const, ob_nsub, ob_switch, ob_act, ob_d, ob_has, lu_const, lu_nsub, lu_act, lu_d, lu_has,
         kf_phi, kf_gamma, kf_gain, kf_d, kf_has, ad_phi, ad_gv, ad_gf, ad_gain, ad_params, ad_steady, ad_has,
-        ob_state, lu_state, kf_state, ad_state, bounds, mon_state, target, n_cycles, log, counters, floats):
+        ob_state, lu_state, kf_state, ad_state, bounds, mon_state, target, n_cycles, log, counters):
     """Run ``n_cycles`` of the closed loop; the TCU's log rows into ``log`` (``F_*``), counts into ``counters``
-    (``K_*``). ``floats``: the TCU's last estimates out (est, luen, kf, adaptive). Arrays are updated in place."""
+    (``K_*``). Arrays are updated in place; returns the cycles run."""
     values = np.zeros(SIGNALS)  # the newest decoded value of every signal (what each receiver decodes)
     win = np.full((2, e2e[E_WINDOW] + 1), ST_NONE, dtype=np.int64)  # E2E windows, their next slot last
     # the plant node
@@ -564,8 +564,4 @@ def run_vehicle(  # noqa: PLR0913, PLR0912, PLR0915 -- one compiled loop takes e
         if counters[K_ERROR_SIGNAL] != 0:
             return k
         t += period_s
-    floats[0] = est_robust
-    floats[1] = est_luen
-    floats[2] = est_kf
-    floats[3] = est_adaptive
     return n_cycles
