@@ -211,6 +211,28 @@ def test_a_foreign_host_and_a_post_without_controls_are_refused(served):
     assert status == 404 and b"no controls" in data
 
 
+def test_a_failed_request_is_one_line_and_a_client_gone_is_none(served, monkeypatch, capsys):
+    """The run's console gets no traceback from the dashboard: a client that hung up mid-reply prints nothing, a
+    request that failed otherwise one warning line, and the server answers the next request."""
+    server, _ = served
+
+    def fail(exc):
+        def samples(*args):
+            raise exc
+        return samples
+
+    monkeypatch.setattr("hil.core.dashboard.samples_payload", fail(BrokenPipeError(32, "Broken pipe")))
+    with pytest.raises(http.client.RemoteDisconnected):
+        _get(server, "/api/samples")
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr("hil.core.dashboard.samples_payload", fail(RuntimeError("ring torn")))
+    with pytest.raises(http.client.RemoteDisconnected):
+        _get(server, "/api/samples")
+    err = capsys.readouterr().err
+    assert err == "warning: dashboard: a request from 127.0.0.1 failed: RuntimeError: ring torn\n"
+    assert _get(server, "/api/meta")[0] == 200
+
+
 def test_a_post_sends_bench_control_on_the_bus(fed):
     monitor, cycle, _ = fed
     codec = Codec.from_dbc()

@@ -149,6 +149,16 @@ class DashboardServer(ThreadingHTTPServer):
                 "controls": None if self.controls is None else self.controls.ranges(),
                 "overrides": None if self.controls is None else self.controls.overrides()}
 
+    def handle_error(self, request, client_address) -> None:
+        """A request that failed: a client gone mid-reply (a closed tab, a reload: ``ConnectionError``) is no fault
+        of the bench's and prints nothing; anything else one line on stderr, no traceback. The server serves on
+        either way (socketserver's default prints a traceback into the run's console)."""
+        exc = sys.exc_info()[1]
+        if isinstance(exc, ConnectionError):
+            return
+        print(f"warning: dashboard: a request from {client_address[0]} failed: {type(exc).__name__}: {exc}",
+              file=sys.stderr, flush=True)
+
     def start(self) -> DashboardServer:
         self._thread = threading.Thread(target=self.serve_forever, kwargs={"poll_interval": 0.2},
                                         name="dashboard", daemon=True)
