@@ -1,6 +1,7 @@
 """The CAN log off the cycle path: a frame is only kept until a flush, which writes in time order what is
 older than the reorder window (0.1 s before the newest frame); the file is byte for byte what writing every
 frame at once, in time order, and committing at the same frames gives."""
+import dataclasses
 import random
 
 import can
@@ -118,3 +119,48 @@ def test_deferred_flushes_run_only_when_the_task_asks(tmp_path):
     assert sink.flush_if_due() and (tmp_path / "signals.csv").read_text() == "t_s,x\n0,1\n"
     sink.close()
     log.stop()
+
+
+def test_lockstep_flushes_its_logs_after_the_period_not_inside_a_node(tmp_path, monkeypatch):
+    """``hil run --lockstep`` as the real-time nodes: the logs' once-a-second flushes run after the period's work,
+    outside the TCU's cycle and the plant's tick, so neither's ``compute_us`` holds them (one definition)."""
+    from hil.core.config import load_bench_config
+    from hil.core.scenario import load_scenario
+    from hil.engines.lockstep import run_lockstep
+    from plant_sim.node import PlantNode
+    from tcu_emulator.node import TcuNode
+
+    inside: list[str] = []
+    flushes: list[tuple[str, tuple]] = []
+
+    def within(cls, name):
+        original = getattr(cls, name)
+
+        def wrapped(self, *args, **kwargs):
+            inside.append(name)
+            try:
+                return original(self, *args, **kwargs)
+            finally:
+                inside.pop()
+        monkeypatch.setattr(cls, name, wrapped)
+
+    def counted(cls, name, log):
+        original = getattr(cls, name)
+        monkeypatch.setattr(cls, name, lambda self, *a: (flushes.append((log, tuple(inside))), original(self, *a))[1])
+
+    within(TcuNode, "cycle")
+    within(PlantNode, "tick")
+    counted(recorder.CanLog, "flush", "can")
+    start = CsvSignalSink.start
+
+    def started(self, columns):  # the sink's flush is its file's, bound when it starts
+        start(self, columns)
+        flush = self._flush
+        self._flush = lambda: (flushes.append(("csv", tuple(inside))), flush())[1]
+    monkeypatch.setattr(CsvSignalSink, "start", started)
+    scenario = load_scenario("slip-steps")
+    run_lockstep(load_bench_config(), dataclasses.replace(scenario, duration_s=3.0), str(tmp_path / "run"))
+    during = [log for log, where in flushes if where]
+    assert during == []  # none inside a node's work
+    # the first frame's and row's, then one a second of the 3 s, then the closing ones
+    assert sum(log == "can" for log, _ in flushes) >= 3 and sum(log == "csv" for log, _ in flushes) >= 3

@@ -78,8 +78,10 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
     if run_dir:
         os.makedirs(run_dir, exist_ok=True)
     plant_clock, tcu_clock = FrameClock(), FrameClock()  # frames carry simulated time, from 0
-    can_log = recorder.CanLog(recorder.can_log_paths(run_dir, log_formats)) if run_dir else None
-    sink = CsvSignalSink(os.path.join(run_dir, SIGNALS_FILE)) if run_dir else SignalStore()
+    # the logs flush once a second after the period's work, as in real time: not in the nodes' compute_us
+    can_log = recorder.CanLog(recorder.can_log_paths(run_dir, log_formats), defer_flushes=True) if run_dir else None
+    csv_sink = CsvSignalSink(os.path.join(run_dir, SIGNALS_FILE), defer_flushes=True) if run_dir else None
+    sink = csv_sink if csv_sink is not None else SignalStore()
     plant_bus = with_faults(open_handle(), scenario, codec, plant_clock)
     tcu_bus = open_handle()
     if can_log is not None:
@@ -123,6 +125,10 @@ def run_lockstep(cfg: BenchConfig, scenario, out_dir: str | None, codec: Codec |
                 plant_node.tick(t)
                 tcu_compute.worked(start_s, tcu_done_s)
                 plant_compute.worked(tcu_done_s, time.perf_counter())
+                if can_log is not None:
+                    can_log.flush_if_due()
+                if csv_sink is not None:
+                    csv_sink.flush_if_due()
                 if flood is not None:
                     flood.slot(t)
                 if control is not None:
