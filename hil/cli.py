@@ -3,9 +3,10 @@
 Exit codes: 0 success, 1 a run that completed but failed its checks, 2 bad input (config, arguments,
 files). Errors print one line ``error: ...``; ``--debug`` shows the traceback instead.
 
-Each command module registers its own parser (``add_subparser(subparsers)``, as cantools does). A command
-is imported by name only when it runs (as python-can finds its backends), so a process imports what its
-command needs and nothing more: ``hil tcu`` loads neither the plant nor scipy.
+Each command module adds its own arguments (``add_arguments(parser)``) to the parser made here from
+``COMMANDS`` (its name and help line). A command is imported by name only when it runs (as python-can finds
+its backends), so a process imports what its command needs and nothing more: ``hil tcu`` loads neither the
+plant nor scipy, and ``hil --help`` no command at all.
 """
 from __future__ import annotations
 
@@ -27,12 +28,24 @@ EXIT_CODES_HELP = """exit codes:
   130  interrupted before a run started, or a lockstep run stopped by Ctrl-C
 """
 
-# subcommand -> module in hil.commands (the order of ``hil --help``)
+# subcommand -> (module in hil.commands, its one-line help), in the order of ``hil --help``; the overview is built
+# from this table alone, so ``hil --help`` imports no command (1.25 s with all of them, scipy's optimiser too)
 COMMANDS = {
-    "run": "run", "plant": "plant", "tcu": "tcu", "plant-check": "plant_check", "identify": "identify",
-    "design-observer": "design_observer", "study": "study", "replay": "replay",
-    "test-scenarios": "test_scenarios", "bench": "bench", "report": "report", "batch": "batch",
-    "control": "control",
+    "run": ("run", "run plant and TCU (two processes, or --lockstep in one)"),
+    "plant": ("plant", "run the plant node alone in real time"),
+    "tcu": ("tcu", "run the TCU emulator node alone in real time"),
+    "plant-check": ("plant_check", "measure the actuator: map, hysteresis, step response"),
+    "identify": ("identify", "identify the actuator model (paper Sec. 3) -> model.yaml"),
+    "design-observer": ("design_observer", "design the robust observer (paper Sec. 4)"),
+    "study": ("study", "batch studies: 'paper' (Sec. 5 scenarios), 'montecarlo', 'tradeoff', 'diagnosis'"),
+    "replay": ("replay", "run the TCU's estimators on a recorded CAN log -> run directory"),
+    "test-scenarios": ("test_scenarios", "run scenarios as test cases (their checks:) -> JUnit XML"),
+    "bench": ("bench", "how fast the bench runs here: lockstep, batch, real time, start-up"),
+    "report": ("report", "a readable report of a run directory -> RUN_DIR/report.md, report.html "
+                         "(self-contained), report.png"),
+    "batch": ("batch", "a grid of lockstep runs from a plan, in parallel -> batch.json, batch.csv"),
+    "control": ("control", "override target slip / throttle / grade / gear of the running bench "
+                           "(BENCH_Control over CAN)"),
 }
 
 
@@ -44,21 +57,26 @@ def _requested_command(argv: list[str]) -> str | None:
     return None
 
 
-def build_parser(only: str | None = None) -> Parser:
-    """The ``hil`` parser with every subcommand, or with ``only`` that one registered."""
+def build_parser(only: str | None = None, overview: bool = False) -> Parser:
+    """The ``hil`` parser with every subcommand, or with ``only`` that one registered (its module's
+    ``add_arguments``); ``overview``: every subcommand by name and help line only, no module imported (what
+    ``hil --help`` and a command line without a known command need)."""
     parser = Parser(prog="hil", description="TCC pressure-observer HIL bench over CAN", epilog=EXIT_CODES_HELP,
                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("-d", "--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for name, module in COMMANDS.items():
-        if only is None or name == only:
-            importlib.import_module(f"hil.commands.{module}").add_subparser(sub)
+    for name, (module, summary) in COMMANDS.items():
+        if overview:
+            sub.add_parser(name, help=summary, add_help=False)
+        elif only is None or name == only:
+            importlib.import_module(f"hil.commands.{module}").add_arguments(sub.add_parser(name, help=summary))
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(_requested_command(argv))
+    command = _requested_command(argv)
+    parser = build_parser(command) if command else build_parser(overview=True)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, or argparse's one-line usage error (exit 2)

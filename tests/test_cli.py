@@ -1,13 +1,18 @@
 """The command line: exit codes, one-line errors without traceback, the run-directory contract."""
 import argparse
 import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
-from hil.cli import build_parser, main
+from hil.cli import COMMANDS, build_parser, main
 from hil.commands.common import print_summary
 from hil.core.recorder import read_signals_csv
+
+PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def test_lockstep_run_writes_contract_files(tmp_path, capsys):
@@ -65,6 +70,25 @@ def test_help_lists_the_exit_codes(capsys):
     assert main(["--help"]) == 0
     out = capsys.readouterr().out
     assert "exit codes:" in out and "  2    bad input" in out and "  130  interrupted" in out
+
+
+def test_the_overview_names_every_command_with_its_help_and_imports_none(tmp_path):
+    """``hil --help`` lists each command with the help line its own ``hil COMMAND --help`` parser carries, and
+    loads no command module (nor numba, scipy, the plant); an unknown command is refused with the list."""
+    code = ("import sys; from hil.cli import main; code = main(sys.argv[1:]); "
+            "print(sorted(m for m in sys.modules if m.startswith('hil.commands.') and m != 'hil.commands.common' "
+            "or m.split('.')[0] in ('numba', 'scipy', 'plant_sim')))")
+    proc = subprocess.run([sys.executable, "-c", code, "--help"], capture_output=True, text=True, cwd=PROJECT)
+    out = proc.stdout
+    assert proc.returncode == 0 and out.strip().splitlines()[-1] == "[]"
+    for name in COMMANDS:
+        parser = build_parser(name)
+        [(_, command)] = parser._subparsers._group_actions[0].choices.items()
+        summary = parser._subparsers._group_actions[0]._choices_actions[0].help
+        assert command.prog == f"hil {name}" and " ".join(summary.split()) in " ".join(out.split())
+    proc = subprocess.run([sys.executable, "-m", "hil.cli", "rnu"], capture_output=True, text=True, cwd=PROJECT)
+    assert proc.returncode == 2 and proc.stderr.startswith("error: argument command: invalid choice: 'rnu'")
+    assert all(name in proc.stderr for name in COMMANDS) and len(proc.stderr.splitlines()) == 1
 
 
 def test_a_missing_interface_driver_is_the_drivers_own_error_and_exit_2(tmp_path, capsys):

@@ -207,8 +207,7 @@ def run_batch_cmd(args) -> int:
     return 1 if failed else 0
 
 
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("batch", help="a grid of lockstep runs from a plan, in parallel -> batch.json, batch.csv")
+def add_arguments(p) -> None:
     p.add_argument("plan", help="plan YAML: scenarios and optional variations / configs axes")
     p.add_argument("--out", required=True, help="directory for batch.json, batch.csv, batch.png and the runs")
     p.add_argument("--jobs", type=int, help="worker processes (default: CPU count)")

@@ -227,8 +227,7 @@ def run_bench_cmd(args) -> int:
     return 0
 
 
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("bench", help="how fast the bench runs here: lockstep, batch, real time, start-up")
+def add_arguments(p) -> None:
     p.add_argument("--quick", action="store_true", help="fewer, shorter repeats, no 1,000-car Monte Carlo (~25 s "
                                                         "instead of ~90 s here)")
     p.add_argument("--json", metavar="FILE", help="write the figures as JSON")

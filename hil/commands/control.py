@@ -42,9 +42,7 @@ def cmd_control(args) -> int:
     return EXIT_OK
 
 
-def add_subparser(sub) -> None:
-    p = sub.add_parser("control", help="override target slip / throttle / grade / gear of the running bench "
-                                       "(BENCH_Control over CAN)")
+def add_arguments(p) -> None:
     p.add_argument("--target-slip", type=float, metavar="RPM", help="target slip, rpm (-500..3000; the TCU's)")
     p.add_argument("--throttle", type=float, metavar="PCT", help="throttle, %% (0..100; the plant's driver)")
     p.add_argument("--grade", type=float, metavar="PCT", help="road grade, %% (-40..40)")

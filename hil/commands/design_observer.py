@@ -38,8 +38,7 @@ def run_design(args) -> int:
     return 0
 
 
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("design-observer", help="design the robust observer (paper Sec. 4)")
+def add_arguments(p) -> None:
     p.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
     p.add_argument("--model", help="identified model file (default: the config's actuator_model_file)")
     p.add_argument("--out", default=".", help="directory for observer.yaml")

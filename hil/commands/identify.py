@@ -373,8 +373,7 @@ def _print(result, steady, path, notes, truth_metrics=None, measurement=None) ->
         print(f"note: {note}")
 
 
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("identify", help="identify the actuator model (paper Sec. 3) -> model.yaml")
+def add_arguments(p) -> None:
     p.add_argument("--out", required=True, help="output directory (model.yaml, data, plots)")
     p.add_argument("--from-csv", help="fit recorded data (columns t_s, duty_pct, pressure_bar) instead")
     p.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")

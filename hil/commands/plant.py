@@ -27,8 +27,7 @@ def cmd_plant(args) -> int:
     return EXIT_OK
 
 
-def add_subparser(sub) -> None:
-    p = sub.add_parser("plant", help="run the plant node alone in real time")
+def add_arguments(p) -> None:
     add_common(p)
     add_log_format_option(p, default=None, default_text="none: the plant writes no CAN log, as in 'hil run', "
                                                         "where the TCU's are the run's")

@@ -50,8 +50,7 @@ def run_plant_check(args) -> int:
     return 0
 
 
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("plant-check", help="measure the actuator: map, hysteresis, step response")
+def add_arguments(p) -> None:
     p.add_argument("--out", required=True, help="directory for actuator.json and actuator.png")
     p.add_argument("--config", help="bench configuration YAML (default configs/default.yaml)")
     p.add_argument("--variation", action="append", help="apply a named plant variation (repeatable)")

@@ -17,8 +17,7 @@ def run_replay_cmd(args) -> int:
     return 0
 
 
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("replay", help="run the TCU's estimators on a recorded CAN log -> run directory")
+def add_arguments(p) -> None:
     p.add_argument("log", help="CAN log (.blf, .asc, .log, .csv, .trc, .mf4: any python-can reader)")
     p.add_argument("--out", required=True, help="run directory to write")
     p.add_argument("--config", help="bench config (e.g. another observer design to try on the recording)")

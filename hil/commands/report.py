@@ -17,8 +17,6 @@ def run_report_cmd(args) -> int:
     return 0
 
 
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("report", help="a readable report of a run directory -> RUN_DIR/report.md, "
-                                             "report.html (self-contained), report.png")
+def add_arguments(p) -> None:
     p.add_argument("run_dir", help="a run directory (summary.json or a 'hil tcu' tcu.json, and signals.csv)")
     p.set_defaults(func=run_report_cmd)

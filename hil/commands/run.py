@@ -126,8 +126,7 @@ def _run(args, cfg, scenario, out: str) -> int:
     return EXIT_OK
 
 
-def add_subparser(sub) -> None:
-    p = sub.add_parser("run", help="run plant and TCU (two processes, or --lockstep in one)")
+def add_arguments(p) -> None:
     p.add_argument("--lockstep", action="store_true", help="one process, simulated clock, the in-process "
                                                                  "lockstep bus (--bus virtual: python-can's)")
     p.add_argument("--report", action="store_true", help="write report.md, report.html and report.png into the "

@@ -6,8 +6,7 @@ from hil.studies.diagnosis import FAULT_PROFILES, FAULT_VARIATIONS, HEALTHY_SCEN
 from hil.studies.paper import PAPER_SCENARIOS, run_montecarlo, run_paper, run_tradeoff
 
 
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("study", help="batch studies: 'paper' (Sec. 5 scenarios), 'montecarlo', 'tradeoff', 'diagnosis'")
+def add_arguments(p) -> None:
     sub = p.add_subparsers(dest="study", required=True, parser_class=type(p))
     q = sub.add_parser("paper", help="run the paper's scenarios in lockstep -> study.json")
     q.add_argument("--out", required=True, help="directory for study.json, study.png and the scenarios' run directories")

@@ -41,8 +41,7 @@ def cmd_tcu(args) -> int:
     return EXIT_OK
 
 
-def add_subparser(sub) -> None:
-    p = sub.add_parser("tcu", help="run the TCU emulator node alone in real time")
+def add_arguments(p) -> None:
     add_common(p)
     p.add_argument("--observer-design", help="observer design file written by 'hil design-observer' (needed unless "
                                              "the config's observer.design_file names one)")

@@ -31,8 +31,7 @@ def run_test_scenarios_cmd(args) -> int:
     return 1 if failed else 0
 
 
-def add_subparser(subparsers) -> None:
-    p = subparsers.add_parser("test-scenarios", help="run scenarios as test cases (their checks:) -> JUnit XML")
+def add_arguments(p) -> None:
     p.add_argument("--scenarios", nargs="+", metavar="NAME", help="scenario names or files (default: all)")
     p.add_argument("--junit", metavar="FILE", help="write a JUnit XML report")
     p.add_argument("--out", help="directory for the run directories (default runs/<timestamp>-scenarios)")
