@@ -72,6 +72,22 @@ def test_foreign_origins_and_host_names_are_refused(server):
     assert _get(port, "/", {**WS_HEADERS, "Origin": f"http://localhost:{port}"})[0] == 101  # its own trace page
 
 
+def test_a_client_gone_while_joining_is_one_log_line_not_a_traceback(server, caplog, capsys):
+    """A WebSocket that closes before its bus request (a client killed as it joined): the server logs one line
+    and serves on; socketserver's default printed a traceback into the bench's console."""
+    port = server.server_port
+    with caplog.at_level("INFO", logger="hil.remote_server"):
+        assert _get(port, "/", WS_HEADERS)[0] == 101  # upgraded, then the connection closes
+        deadline = time.monotonic() + 10.0
+        while not any("gone" in r.getMessage() for r in caplog.records) and time.monotonic() < deadline:
+            time.sleep(0.01)
+    gone = [r for r in caplog.records if "gone" in r.getMessage()]
+    assert len(gone) == 1 and gone[0].levelname == "INFO"
+    assert gone[0].getMessage().startswith("client from 127.0.0.1 gone: ") and "\n" not in gone[0].getMessage()
+    assert "Traceback" not in capsys.readouterr().err
+    assert _get(port, "/")[0] == 200  # and serves on
+
+
 def _remote(url, **config):
     return can.Bus(interface="remote", channel=url, **config)
 

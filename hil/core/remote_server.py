@@ -42,7 +42,7 @@ from can_remote.server import (  # type: ignore[import-untyped]
     RemoteServerError,
     RemoteServerProtocol,
 )
-from can_remote.websocket import WebSocket, get_accept_key  # type: ignore[import-untyped]
+from can_remote.websocket import WebSocket, WebsocketClosed, get_accept_key  # type: ignore[import-untyped]
 
 from hil.core.parent_watch import die_with_parent
 
@@ -188,6 +188,16 @@ class BenchRemoteServer(RemoteServer):
         self.token = token
         # python-can-remote's __init__ binds its own handler class: the HTTP server is set up here instead
         super(RemoteServer, self).__init__(("127.0.0.1", port), BenchRequestHandler)  # SO_REUSEADDR set
+
+    def handle_error(self, request, client_address) -> None:
+        """A request that failed, as one log line (socketserver's default prints a traceback): a client gone
+        before or while it joined (its WebSocket closed, its connection reset) at INFO, anything else an error.
+        The server serves on."""
+        exc = sys.exc_info()[1]
+        if isinstance(exc, (WebsocketClosed, ConnectionError)):
+            logger.info("client from %s gone: %s", client_address[0], exc)
+        else:
+            logger.error("request from %s failed: %s: %s", client_address[0], type(exc).__name__, exc)
 
 
 def write_port_file(path: str, port: int) -> None:
