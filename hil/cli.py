@@ -1,7 +1,7 @@
 """``hil`` command line: one entry point; each subcommand is a module of ``hil.commands``.
 
-Exit codes: 0 success, 1 a run that completed but failed its checks, 2 bad input (config, arguments,
-files). Errors print one line ``error: ...``; ``--debug`` shows the traceback instead.
+Exit codes: 0 success, 1 a run that failed or a test command's failed checks (``EXIT_CODES_HELP``), 2 bad
+input (config, arguments, files). Errors print one line ``error: ...``; ``--debug`` shows the traceback instead.
 
 Each command module adds its own arguments (``add_arguments(parser)``) to the parser made here from
 ``COMMANDS`` (its name and help line). A command is imported by name only when it runs (as python-can finds
@@ -23,7 +23,8 @@ from hil.core.extras import MissingExtraError
 
 EXIT_CODES_HELP = """exit codes:
   0    success (a Ctrl-C'd real-time run too: status "interrupted", its data kept)
-  1    a run that failed (summary.json status "failed": a node, the server or the bus died) or failed its checks
+  1    a run that failed (summary.json status "failed": a node, the server or the bus died), or a test command's
+       failed checks (test-scenarios, batch, study); hil run records its scenario's checks and exits 0
   2    bad input: config, scenario, arguments, files, a bus or driver that cannot be opened
   130  interrupted before a run started, or a lockstep run stopped by Ctrl-C
 """

@@ -162,5 +162,6 @@ def test_lockstep_flushes_its_logs_after_the_period_not_inside_a_node(tmp_path, 
     run_lockstep(load_bench_config(), dataclasses.replace(scenario, duration_s=3.0), str(tmp_path / "run"))
     during = [log for log, where in flushes if where]
     assert during == []  # none inside a node's work
-    # the first frame's and row's, then one a second of the 3 s, then the closing ones
-    assert sum(log == "can" for log, _ in flushes) >= 3 and sum(log == "csv" for log, _ in flushes) >= 3
+    # 3 s of node time: at the first frame and row, then at 1 s and 2 s; the CAN log once more when it stops (the
+    # CSV's close flushes as it closes the file, not through _flush)
+    assert [log for log, _ in flushes] == ["can", "csv", "can", "csv", "can", "csv", "can"]

@@ -73,19 +73,16 @@ def test_help_lists_the_exit_codes(capsys):
 
 
 def test_the_overview_names_every_command_with_its_help_and_imports_none(tmp_path):
-    """``hil --help`` lists each command with the help line its own ``hil COMMAND --help`` parser carries, and
-    loads no command module (nor numba, scipy, the plant); an unknown command is refused with the list."""
+    """``hil --help`` lists each command with its help line, and loads no command module (nor numba, scipy, the
+    plant); an unknown command is refused with the list."""
     code = ("import sys; from hil.cli import main; code = main(sys.argv[1:]); "
             "print(sorted(m for m in sys.modules if m.startswith('hil.commands.') and m != 'hil.commands.common' "
             "or m.split('.')[0] in ('numba', 'scipy', 'plant_sim')))")
     proc = subprocess.run([sys.executable, "-c", code, "--help"], capture_output=True, text=True, cwd=PROJECT)
     out = proc.stdout
     assert proc.returncode == 0 and out.strip().splitlines()[-1] == "[]"
-    for name in COMMANDS:
-        parser = build_parser(name)
-        [(_, command)] = parser._subparsers._group_actions[0].choices.items()
-        summary = parser._subparsers._group_actions[0]._choices_actions[0].help
-        assert command.prog == f"hil {name}" and " ".join(summary.split()) in " ".join(out.split())
+    words = " ".join(out.split())  # argparse wraps the help lines
+    assert all(f"{name} {' '.join(summary.split())}" in words for name, (_, summary) in COMMANDS.items())
     proc = subprocess.run([sys.executable, "-m", "hil.cli", "rnu"], capture_output=True, text=True, cwd=PROJECT)
     assert proc.returncode == 2 and proc.stderr.startswith("error: argument command: invalid choice: 'rnu'")
     assert all(name in proc.stderr for name in COMMANDS) and len(proc.stderr.splitlines()) == 1

@@ -61,7 +61,7 @@ def test_a_real_time_run_reports_compute_and_period_deviation_of_both_nodes(tmp_
     out = tmp_path / "run"
     proc = subprocess.run([sys.executable, "-m", "hil.cli", "run", "--bus", "remote", "--duration", "1.5",
                            "--out", str(out)], cwd=PROJECT, capture_output=True, text=True, timeout=180)
-    assert proc.returncode in (0, 1), proc.stderr  # 1: a scenario check missed in 1.5 s, not a failed run
+    assert proc.returncode == 0, proc.stderr  # a scenario check missed in 1.5 s is recorded, not an exit 1
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok", summary["failure"]
     for timing in (summary["timing"], summary["plant"]["timing"]):

@@ -60,9 +60,12 @@ def test_a_short_flood_over_remote_leaves_no_backlog(tmp_path):
     cycles = _cycles(out)
     during = [c for c in cycles if FLOOD_FROM_S + 2 * CYCLE_S <= c[0] < FLOOD_TO_S]
     after = [c for c in cycles if c[0] >= FLOOD_TO_S + 2 * CYCLE_S]
-    # genuine frames keep flowing: one PT_Speeds per cycle on average, through the flood and after it
-    assert abs(sum(c[2] for c in during) - len(during)) <= 3
-    assert abs(sum(c[2] for c in after) - len(after)) <= 3
+    # genuine frames keep flowing: one PT_Speeds per cycle on average, through the flood and after it. A slot a
+    # node missed on a loaded machine moves the count by one (the TCU's: two frames before its next command; the
+    # plant's: a slot integrated without publishing), so each missed slot of the run widens the band by one
+    misses = summary["timing"]["deadline_misses"] + summary["plant"]["timing"]["deadline_misses"]
+    assert abs(sum(c[2] for c in during) - len(during)) <= 3 + misses
+    assert abs(sum(c[2] for c in after) - len(after)) <= 3 + misses
     # no stale backlog: the flood's frames stop reaching the TCU within one cycle of the window's last one
     assert sum(c[1] for c in during) > 0 and sum(c[1] for c in after) == 0
 

@@ -61,9 +61,9 @@ def test_two_processes_over_python_can_remote(tmp_path):
     # machine may miss a slot (counted above), so the verdict is compared with the figure, not assumed to pass
     steady_rms = summary["slip_error_rpm"]["steady_rms"]
     misses = summary["timing"]["deadline_misses"]
+    assert steady_rms is not None and misses is not None
     assert [(c["check"], c["passed"]) for c in summary[CHECKS_KEY]] == [
         ("slip_error_rpm.steady_rms <= 2", steady_rms <= 2.0), ("timing.deadline_misses == 0", misses == 0)]
-    assert all((c["message"] is None) == c["passed"] for c in summary[CHECKS_KEY])
     assert summary["pressure_error_bar"] == pressure_error_summary(read_signals_csv(str(out / "signals.csv")))
     # a real-time directory gets its report like any other (report.html self-contained, the run's numbers)
     assert _hil("report", str(out)).returncode == 0

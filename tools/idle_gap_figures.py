@@ -2,9 +2,10 @@
 
     .venv/bin/python tools/idle_gap_figures.py [--repeats 3] [--cycles 1000] [--gap-ms 9.5]
 
-Builds the plant and the TCU node of ``slip-steps`` on the in-process lockstep bus, exactly as ``hil run
---lockstep`` does, and times each TCU cycle (``TcuNode.cycle``: its frames in, the TCU, its frames out, its
-``signals.csv`` row, on ``time.perf_counter``) back to back, and with a real sleep of ``--gap-ms`` after each
+Builds the plant and the TCU node of ``slip-steps`` on the in-process lockstep bus with the assembly ``hil run
+--lockstep`` uses (without its CAN log and fault wrappers), and times each TCU cycle (``TcuNode.cycle``: its
+frames in, the TCU, its frames out, its ``signals.csv`` row; the file's once-a-second flush after the timed
+part, as in every engine; ``time.perf_counter``) back to back, and with a real sleep of ``--gap-ms`` after each
 period, as a 100 Hz task sleeps between its cycles. Interleaved (back to back, with gap, ...), so the machine's
 load falls on both alike; prints the median over the repeats of each setting's p50 and p99 (µs). The work
 is the same in both: what differs is what sleeping costs the next cycle (caches, the CPU's wake-up).
@@ -38,7 +39,7 @@ def tcu_cycle_us(cycles: int, gap_s: float, out_dir: str) -> np.ndarray:
     cfg, scenario, codec = load_bench_config(), load_scenario("slip-steps"), Codec.from_dbc()
     channel = LockstepChannel(f"idle-gap-{os.getpid()}")
     plant_bus, tcu_bus = channel.open(), channel.open()
-    sink = CsvSignalSink(os.path.join(out_dir, SIGNALS_FILE))
+    sink = CsvSignalSink(os.path.join(out_dir, SIGNALS_FILE), defer_flushes=True)
     plant = build_plant_node(cfg, scenario, plant_bus, codec, stamp=FrameClock())
     tcu = build_tcu_node(cfg, scenario, tcu_bus, codec, sink, stamp=FrameClock())
     period = cfg.tcu.cycle_s
@@ -50,6 +51,7 @@ def tcu_cycle_us(cycles: int, gap_s: float, out_dir: str) -> np.ndarray:
             start = time.perf_counter()
             tcu.cycle(t)
             times[k] = (time.perf_counter() - start) * 1e6
+            sink.flush_if_due()
             plant.tick(t)
             if gap_s:
                 time.sleep(gap_s)

@@ -190,14 +190,15 @@ class BenchRemoteServer(RemoteServer):
         super(RemoteServer, self).__init__(("127.0.0.1", port), BenchRequestHandler)  # SO_REUSEADDR set
 
     def handle_error(self, request, client_address) -> None:
-        """A request that failed, as one log line (socketserver's default prints a traceback): a client gone
-        before or while it joined (its WebSocket closed, its connection reset) at INFO, anything else an error.
-        The server serves on."""
+        """A request that failed, in the server's log (its file, e.g. ``remote-server.log``; socketserver's
+        default prints a traceback on stderr): a client gone before or while it joined (its WebSocket closed,
+        its connection reset) one INFO line, anything else an error with its traceback (a fault of the server's
+        own, to be found). The server serves on."""
         exc = sys.exc_info()[1]
         if isinstance(exc, (WebsocketClosed, ConnectionError)):
             logger.info("client from %s gone: %s", client_address[0], exc)
         else:
-            logger.error("request from %s failed: %s: %s", client_address[0], type(exc).__name__, exc)
+            logger.error("request from %s failed: %s: %s", client_address[0], type(exc).__name__, exc, exc_info=True)
 
 
 def write_port_file(path: str, port: int) -> None:
