@@ -51,8 +51,11 @@ COMMANDS = {
 
 
 def _requested_command(argv: list[str]) -> str | None:
-    """The subcommand named on the command line (the first argument that is not an option), if known."""
+    """The subcommand named on the command line (the first argument that is not an option), if known; None
+    when ``-h``/``--help`` comes first (``hil --help run``: the overview of every command)."""
     for arg in argv:
+        if arg in ("-h", "--help"):
+            return None
         if not arg.startswith("-"):
             return arg if arg in COMMANDS else None
     return None

@@ -83,6 +83,8 @@ def test_the_overview_names_every_command_with_its_help_and_imports_none(tmp_pat
     assert proc.returncode == 0 and out.strip().splitlines()[-1] == "[]"
     words = " ".join(out.split())  # argparse wraps the help lines
     assert all(f"{name} {' '.join(summary.split())}" in words for name, (_, summary) in COMMANDS.items())
+    proc = subprocess.run([sys.executable, "-c", code, "--help", "run"], capture_output=True, text=True, cwd=PROJECT)
+    assert proc.stdout == out  # help first: the same overview, whatever follows
     proc = subprocess.run([sys.executable, "-m", "hil.cli", "rnu"], capture_output=True, text=True, cwd=PROJECT)
     assert proc.returncode == 2 and proc.stderr.startswith("error: argument command: invalid choice: 'rnu'")
     assert all(name in proc.stderr for name in COMMANDS) and len(proc.stderr.splitlines()) == 1
