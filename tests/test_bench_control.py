@@ -76,7 +76,9 @@ def test_hil_control_refuses_bad_values_and_a_private_bus(capsys):
 def test_hil_control_changes_the_target_slip_of_a_running_two_process_bench(tmp_path):
     pytest.importorskip("can_remote")
     out = tmp_path / "run"
-    run = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", "--bus", "remote", "--duration", "8", "--quiet",
+    # 20 s: the override and its release (two 'hil control' start-ups and 2.5 s of waits) must land inside the run
+    # on a loaded machine too (with 8 s, ~4 s of margin)
+    run = subprocess.Popen([sys.executable, "-m", "hil.cli", "run", "--bus", "remote", "--duration", "20", "--quiet",
                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     url = None
     give_up = time.monotonic() + 120  # start-up on a loaded machine, not a timing check
